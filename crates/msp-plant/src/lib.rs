@@ -61,6 +61,7 @@ pub use object::{ObjectConfig, ObjectPose, PlatformMotion};
 pub use sensor::{CameraConfig, EncoderConfig, ForceTorqueConfig, SensorsConfig};
 pub use simulate::{
     SimulateError, SimulateOptions, SimulationRecord, StopReason, TraceSample, simulate,
+    simulate_observed,
 };
 pub use workpiece::{HalfPlane, Region, Workpiece, WorkpieceConfig};
 pub use world::{

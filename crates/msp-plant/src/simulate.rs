@@ -112,6 +112,28 @@ where
     R: PlantRobot<N>,
     C: Controller<N, 2>,
 {
+    simulate_observed(world, controller, duration_s, options, |_, _| {})
+}
+
+/// [`simulate`], calling `observe(world, controller)` at every trace sample (after the plant
+/// step the sample records), so a caller can log the controller's own state (its command,
+/// its estimates) on the same clock as the trace without the plant knowing the controller's
+/// type.
+///
+/// # Errors
+/// As [`simulate`].
+pub fn simulate_observed<R, C, F, const N: usize>(
+    world: &mut World<R, N>,
+    controller: &mut C,
+    duration_s: f64,
+    options: &SimulateOptions,
+    mut observe: F,
+) -> Result<SimulationRecord<N>, SimulateError<C::Error>>
+where
+    R: PlantRobot<N>,
+    C: Controller<N, 2>,
+    F: FnMut(&World<R, N>, &C),
+{
     crate::error::non_negative("duration_s", duration_s)?;
     if options.control_period_steps == 0 {
         return Err(PlantError::InvalidConfig {
@@ -160,6 +182,7 @@ where
                     contact_measured: frame.contact,
                     finished: t.finished,
                 });
+                observe(world, controller);
             }
         }
     }

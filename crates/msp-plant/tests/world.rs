@@ -5,7 +5,7 @@
 use msp_plant::{
     Arm4, ArmConfig, Boundary, CameraConfig, ContactConfig, ForceTorqueConfig, ObjectConfig,
     PlantError, PlatformMotion, SimulateOptions, StopReason, World, WorldConfig, planar_world,
-    simulate,
+    simulate, simulate_observed,
 };
 use msp_types::{
     Command, Contact, Controller, Decision, Dynamics, Robot, SensorFrame, Wall, WallClassifier,
@@ -745,6 +745,35 @@ fn simulate_stops_when_the_controller_decides_finish() {
         ..SimulateOptions::default()
     };
     assert!(simulate(&mut w, &mut pd, 1.0, &bad).is_err());
+}
+
+#[test]
+fn simulate_observed_sees_the_controller_at_every_trace_sample() {
+    let mut w = planar_world(&quiet(), 0.02).unwrap();
+    let x_target = Vector2::new(0.29, 0.0);
+    let q_target = ik(w.robot(), w.truth().q, x_target);
+    let mut pd = JointPd {
+        target: q_target,
+        x_target,
+        kp: 2.0,
+        kd: 0.15,
+        finish_when_held: false,
+        decision: None,
+    };
+    let mut seen: Vec<(f64, f64)> = Vec::new();
+    let rec = simulate_observed(
+        &mut w,
+        &mut pd,
+        0.3,
+        &SimulateOptions::default(),
+        |world, c| seen.push((world.time(), c.x_target[0])),
+    )
+    .unwrap();
+    assert_eq!(seen.len(), rec.trace.len());
+    for (s, (t, x)) in rec.trace.iter().zip(&seen) {
+        assert_eq!(s.t, *t, "observed on the trace's clock");
+        assert_eq!(*x, 0.29);
+    }
 }
 
 #[test]
