@@ -92,11 +92,13 @@ pub struct CameraConfig {
     /// Occlusion distance `d_v` of (10), m: the camera sees the hole only while the distance
     /// `d_r` from the true tool end to the true target `B` exceeds it (at capture time).
     pub occlusion_distance_m: f64,
+    /// Probability that a frame is lost (never delivered), in `[0, 1]`.
+    pub dropout_probability: f64,
 }
 
 impl Default for CameraConfig {
     /// 1 mm noise, no bias, 30 Hz, 33 ms latency, `d_v = 0.1` m (the tool end 20 mm above
-    /// the mouth of workpiece 1).
+    /// the mouth of workpiece 1), no frames lost.
     fn default() -> Self {
         Self {
             enabled: true,
@@ -105,6 +107,7 @@ impl Default for CameraConfig {
             rate_hz: 30.0,
             latency_s: 0.033,
             occlusion_distance_m: 0.1,
+            dropout_probability: 0.0,
         }
     }
 }
@@ -342,6 +345,13 @@ pub(crate) fn validate_camera(c: &CameraConfig) -> Result<()> {
         "sensors.camera.occlusion_distance_m",
         c.occlusion_distance_m,
     )?;
+    if !(0.0..=1.0).contains(&c.dropout_probability) {
+        return Err(PlantError::InvalidConfig {
+            field: "sensors.camera.dropout_probability".into(),
+            value: c.dropout_probability,
+            requirement: "must be in [0, 1]",
+        });
+    }
     Ok(())
 }
 

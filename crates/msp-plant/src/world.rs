@@ -33,7 +33,7 @@
 //! force, never the truth.
 
 use nalgebra::{Cholesky, Const, Matrix2, SMatrix, SVector, Vector2};
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -709,7 +709,7 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
             self.ft.capture(n, f);
         }
         self.ft.deliver(n);
-        if self.sensors_cfg.camera.enabled && self.cam.due(n) {
+        if self.sensors_cfg.camera.enabled && self.cam.due(n) && !self.camera_frame_lost() {
             let c = self.sensors_cfg.camera;
             let reading = if self.truth.target_distance_m > c.occlusion_distance_m {
                 Some(Vision {
@@ -743,6 +743,14 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
             vision: *self.cam.held(),
         };
         Ok(())
+    }
+
+    /// Whether the camera frame due now is lost (drawn only when `dropout_probability > 0`, so
+    /// a world without dropout keeps its random stream). A lost frame is never delivered: the
+    /// last delivered frame stays held, with its old capture time.
+    fn camera_frame_lost(&mut self) -> bool {
+        let p = self.sensors_cfg.camera.dropout_probability;
+        p > 0.0 && self.rng.random::<f64>() < p
     }
 
     /// Builds the frame at time 0 (sensor histories start from the resting state).

@@ -430,6 +430,7 @@ fn the_camera_sees_until_d_v_with_its_noise_and_latency() {
         rate_hz: 2000.0, // every 100 steps
         latency_s: 0.0,
         occlusion_distance_m: 0.1,
+        dropout_probability: 0.0,
     };
     // Start 60 mm in front of the mouth (d_r = 140 mm) and approach at constant speed.
     let mut w = planar_world(&c, 0.06).unwrap();
@@ -477,6 +478,44 @@ fn the_camera_sees_until_d_v_with_its_noise_and_latency() {
         );
         assert!((s - 1e-3).abs() < 0.15e-3, "{i}: std {s}");
     }
+}
+
+#[test]
+fn lost_camera_frames_are_never_delivered_and_the_rate_matches() {
+    let count = |p: f64| {
+        let mut c = quiet();
+        c.sensors.camera = CameraConfig {
+            rate_hz: 2000.0, // every 100 steps
+            latency_s: 0.0,
+            dropout_probability: p,
+            ..CameraConfig::default()
+        };
+        let mut w = planar_world(&c, 0.06).unwrap();
+        let hold = w.frame().x_end;
+        let mut fresh = 0u32;
+        let mut last = None;
+        for _ in 0..200_000u64 {
+            let f = w.step(&Command::Position(hold)).unwrap();
+            if let Some(v) = f.vision
+                && last != Some(v.t_capture)
+            {
+                last = Some(v.t_capture);
+                fresh += 1;
+                assert!(f.t - v.t_capture >= -1e-12);
+            }
+        }
+        fresh
+    };
+    let all = count(0.0);
+    assert_eq!(all, 2001, "one frame per 100 steps, and the one at t = 0");
+    let kept = f64::from(count(0.3)) / f64::from(all);
+    // 2000 Bernoulli(0.7) draws: std 0.0102.
+    assert!((kept - 0.7).abs() < 0.04, "kept {kept}");
+    assert_eq!(count(1.0), 0);
+    let mut bad = quiet();
+    bad.sensors.camera.dropout_probability = 1.5;
+    let e = planar_world(&bad, 0.06).err().unwrap().to_string();
+    assert!(e.contains("dropout_probability"), "{e}");
 }
 
 #[test]
