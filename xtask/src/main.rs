@@ -3,7 +3,10 @@
 //! ```text
 //! cargo xtask test            fmt check, clippy -D warnings, every test and doctest
 //! cargo xtask props [CASES]   the property tests (names starting with `prop_`), 10000 cases each
+//! cargo xtask bench [FILTER]  the criterion benchmarks, medians to target/msp-bench.json
 //! ```
+
+mod bench;
 
 use std::env;
 use std::path::{Path, PathBuf};
@@ -16,6 +19,7 @@ tasks:
   test            cargo fmt --check, cargo clippy --all-targets -D warnings, cargo test --workspace
   props [CASES]   property tests (test names starting with `prop_`) with PROPTEST_CASES=CASES
                   (default 10000)
+  bench [FILTER]  criterion benchmarks (short timings), medians written to target/msp-bench.json
 ";
 
 fn main() -> ExitCode {
@@ -23,6 +27,7 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("test") => test(),
         Some("props") => props(args.get(1).map(String::as_str)),
+        Some("bench") => bench::bench(&args[1..]),
         Some("help" | "-h" | "--help") | None => {
             print!("{USAGE}");
             Ok(())
