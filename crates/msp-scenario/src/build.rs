@@ -1,0 +1,264 @@
+//! From a [`RunSpec`] to a world and a controller, joined later only through msp-types.
+//!
+//! Every controller is one [`AnyController`]: the MSP strategy (with or without the
+//! impedance model), the variable-impedance baseline, or the spiral search, each on the
+//! sliding-mode inner loop of (63)-(66) with `M-bar` of (69). None of them sees the plant's
+//! `M(q)`; they get the arm's kinematics (the [`msp_types::Robot`] trait) and sensor frames.
+
+use nalgebra::{Vector2, Vector6};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use msp_control::{
+    CartesianController, Compliance, ControlError, ExplorationRecord, InnerLoop, MspConfig,
+    MspController, PliabilityModel, ReferenceFilter, SlidingMode, SlidingModeGains, SpiralParams,
+    SpiralSearch, VariableImpedance, VariableImpedanceParams,
+};
+use msp_estimate::{Integration, SamplerKind};
+use msp_plant::{Arm4, WorkpieceConfig, World, WorldConfig, planar_world};
+use msp_types::{Command, Controller, Decision, FeatureBelief, SensorFrame, TaskSpec};
+
+use crate::error::{Result, ScenarioError};
+use crate::setting::ControlSetting;
+use crate::spec::{ErrorAxis, Method, RunSpec, Sampler, Weighting, Workpiece};
+
+/// The task of every run: preload 5 N (5.1.1), `F_d` of the setting, `F_max` 10 N.
+pub fn task(setting: &ControlSetting) -> Result<TaskSpec> {
+    TaskSpec::new(5.0, setting.f_desired_n, 10.0).map_err(|e| ScenarioError::Build {
+        scenario: String::new(),
+        index: 0,
+        message: e.to_string(),
+    })
+}
+
+/// The world of a run: the workpiece, the platform, the contact stiffness and step of its
+/// setting, the sensors' noise, seeded by the run's seed.
+pub fn world_config(spec: &RunSpec) -> WorldConfig {
+    let s = ControlSetting::of(spec.setting);
+    let mut wc = WorldConfig {
+        seed: spec.seed,
+        dt_s: s.dt_s,
+        ..WorldConfig::default()
+    };
+    wc.workpiece = match spec.workpiece {
+        Workpiece::One => WorkpieceConfig::paper_1(),
+        Workpiece::Two => WorkpieceConfig::paper_2(),
+    };
+    wc.contact.stiffness_n_m = s.contact_stiffness_n_m;
+    wc.object.motion.amplitude_m = spec.amplitude_mm * 1e-3;
+    wc.object.motion.frequency_hz = spec.frequency_hz;
+    wc.sensors.force_torque.noise_std_n = spec.ft_noise_n;
+    wc.sensors.force_torque.bias_n = [spec.ft_bias_n; 2];
+    wc.sensors.camera.noise_std_m = spec.vision_noise_mm * 1e-3;
+    wc.sensors.camera.dropout_probability = spec.vision_dropout;
+    if let Ok(t) = task(&s) {
+        wc.task = t;
+    }
+    wc
+}
+
+/// The initial belief (4): the true features shifted by the run's initial error, with a
+/// standard deviation of the error's size (at least 1 mm) on every coordinate.
+pub fn initial_belief(spec: &RunSpec, world: &World<Arm4, 4>) -> Result<FeatureBelief> {
+    let e = spec.initial_error_mm * 1e-3;
+    let shift = match spec.error_axis {
+        ErrorAxis::Depth => Vector2::new(e, 0.0),
+        ErrorAxis::Lateral => Vector2::new(0.0, e),
+    };
+    let mut mean = world.truth().features.to_vector();
+    for i in 0..3 {
+        mean[2 * i] += shift[0];
+        mean[2 * i + 1] += shift[1];
+    }
+    FeatureBelief::diagonal(mean, Vector6::repeat(e.abs().max(1e-3))).map_err(|err| {
+        ScenarioError::Build {
+            scenario: spec.scenario.clone(),
+            index: spec.index,
+            message: format!("initial belief: {err}"),
+        }
+    })
+}
+
+/// The MSP settings of a run: the estimator told the plant's contact compliance `1 / k` and
+/// the camera's noise, the random walk of (6) set to the platform's peak speed over one
+/// settling time (at least the static default), the ablation switches.
+pub fn msp_config(spec: &RunSpec) -> MspConfig {
+    let s = ControlSetting::of(spec.setting);
+    let mut config = MspConfig::default();
+    let peak_speed = core::f64::consts::TAU * spec.frequency_hz * spec.amplitude_mm * 1e-3;
+    let walk = peak_speed * config.exploration.settle_s;
+    config.estimator.random_walk_std_m = [walk.max(config.estimator.random_walk_std_m[0]); 6];
+    config.estimator.position.contact_offset_m = 0.0;
+    config.estimator.position.contact_compliance_m_per_n = 1.0 / s.contact_stiffness_n_m;
+    config.estimator.vision.sigma_v_m = (spec.vision_noise_mm * 1e-3).max(1e-4);
+    config.estimator.integration = match spec.weighting {
+        Weighting::AsPrinted => Integration::Weighted,
+        Weighting::Product => Integration::Product,
+    };
+    config.estimator.sampler.kind = match spec.sampler {
+        Sampler::Hmc => SamplerKind::Hmc,
+        Sampler::Exact => SamplerKind::Exact,
+    };
+    config.corrector.enable_mac = spec.mac;
+    config.corrector.enable_itc = spec.itc;
+    config
+}
+
+/// One of the compared controllers, as one type the runner can drive.
+pub enum AnyController {
+    /// The MSP strategy (with the impedance model or without).
+    Msp(Box<MspController<Arm4, ChaCha8Rng, 4>>),
+    /// Variable impedance towards a fixed target, no perception.
+    Plain(Box<CartesianController<Arm4, 4, 2>>),
+    /// Spiral search.
+    Spiral(Box<SpiralSearch<Arm4, 4>>),
+}
+
+impl AnyController {
+    /// The Cartesian controller inside.
+    pub fn cartesian(&self) -> &CartesianController<Arm4, 4, 2> {
+        match self {
+            AnyController::Msp(c) => c.inner(),
+            AnyController::Plain(c) => c,
+            AnyController::Spiral(c) => c.inner(),
+        }
+    }
+
+    /// The command position `X_c` (what the inner loop tracks).
+    pub fn command_position(&self) -> Vector2<f64> {
+        self.cartesian().command().x
+    }
+
+    /// The exploration log (empty without MSP).
+    pub fn log(&self) -> &[ExplorationRecord] {
+        match self {
+            AnyController::Msp(c) => c.log(),
+            _ => &[],
+        }
+    }
+
+    /// The belief over the features (MSP only).
+    pub fn belief(&self) -> Option<&FeatureBelief> {
+        match self {
+            AnyController::Msp(c) => Some(c.belief()),
+            _ => None,
+        }
+    }
+
+    /// Safety retreats (MSP only; 0 otherwise).
+    pub fn retreats(&self) -> u64 {
+        match self {
+            AnyController::Msp(c) => c.retreats(),
+            _ => 0,
+        }
+    }
+}
+
+impl Controller<4, 2> for AnyController {
+    type Error = ControlError;
+
+    fn step(
+        &mut self,
+        frame: &SensorFrame<4, 2>,
+    ) -> core::result::Result<Command<4, 2>, Self::Error> {
+        match self {
+            AnyController::Msp(c) => c.step(frame),
+            AnyController::Plain(c) => c.step(frame),
+            AnyController::Spiral(c) => c.step(frame),
+        }
+    }
+
+    fn decision(&self) -> Option<Decision> {
+        match self {
+            AnyController::Msp(c) => c.decision(),
+            AnyController::Plain(c) => c.decision(),
+            AnyController::Spiral(c) => c.decision(),
+        }
+    }
+}
+
+/// The world and the controller of a run.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] for an invalid spec, [`ScenarioError::Build`] when the plant or
+/// a controller rejects its config.
+pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
+    spec.validate()?;
+    let fail = |what: &str, e: &dyn std::fmt::Display| ScenarioError::Build {
+        scenario: spec.scenario.clone(),
+        index: spec.index,
+        message: format!("{what}: {e}"),
+    };
+    let s = ControlSetting::of(spec.setting);
+    let task = task(&s)?;
+    let world = planar_world(&world_config(spec), spec.standoff_mm * 1e-3)
+        .map_err(|e| fail("world", &e))?;
+    let initial = initial_belief(spec, &world)?;
+    let x0 = world.frame().x_end;
+    let q0 = world.frame().q;
+    let sliding = SlidingMode::new(SlidingModeGains::paper().with_lambda(s.lambda), s.m_bar, q0)
+        .map_err(|e| fail("sliding mode", &e))?;
+    let impedance = || {
+        PliabilityModel::new(s.impedance, s.reference_omega, s.dt_s, x0)
+            .and_then(|m| m.with_max_speed(s.max_speed_m_s))
+    };
+    let f_desired = Vector2::new(-s.f_desired_n, 0.0);
+    let cartesian = |compliance: Compliance<2>, target: Vector2<f64>, f_d: Vector2<f64>| {
+        CartesianController::new(
+            world.robot().clone(),
+            compliance,
+            InnerLoop::SlidingMode(sliding.clone()),
+            target,
+            f_d,
+        )
+    };
+    let controller = match spec.method {
+        Method::MspImpedance | Method::MspRigid => {
+            let compliance = if spec.method == Method::MspImpedance {
+                Compliance::Impedance(impedance().map_err(|e| fail("impedance", &e))?)
+            } else {
+                Compliance::Rigid(
+                    ReferenceFilter::new(s.reference_omega, s.dt_s, x0)
+                        .and_then(|f| f.with_max_speed(s.max_speed_m_s))
+                        .map_err(|e| fail("reference filter", &e))?,
+                )
+            };
+            let inner =
+                cartesian(compliance, x0, Vector2::zeros()).map_err(|e| fail("controller", &e))?;
+            let msp = MspController::new(
+                inner,
+                msp_config(spec),
+                task,
+                initial,
+                ChaCha8Rng::seed_from_u64(spec.seed),
+            )
+            .map_err(|e| fail("msp", &e))?;
+            AnyController::Msp(Box::new(msp))
+        }
+        Method::VariableImpedance => {
+            let model = VariableImpedance::new(
+                s.impedance,
+                VariableImpedanceParams::default(),
+                s.reference_omega,
+                s.dt_s,
+                x0,
+            )
+            .and_then(|m| m.with_max_speed(s.max_speed_m_s))
+            .map_err(|e| fail("variable impedance", &e))?;
+            // Towards the initial estimate of the target: no perception updates it.
+            let target = Vector2::new(initial.mean()[2], initial.mean()[3]);
+            let c = cartesian(Compliance::Variable(model), target, f_desired)
+                .map_err(|e| fail("controller", &e))?;
+            AnyController::Plain(Box::new(c))
+        }
+        Method::Spiral => {
+            let model = impedance().map_err(|e| fail("impedance", &e))?;
+            let inner = cartesian(Compliance::Impedance(model), x0, f_desired)
+                .map_err(|e| fail("controller", &e))?;
+            let c = SpiralSearch::new(inner, SpiralParams::default(), task)
+                .map_err(|e| fail("spiral", &e))?;
+            AnyController::Spiral(Box::new(c))
+        }
+    };
+    Ok((world, controller))
+}

@@ -1,0 +1,528 @@
+//! Scenario files: TOML that expands to runs.
+//!
+//! A file has an optional `[defaults]` table and a list of `[[scenario]]` tables. Every field
+//! of [`RunSpec`] may be given in either, as one value or as a list; a scenario's lists expand
+//! as a grid (every combination, in the order the fields are listed below), and each grid
+//! point runs `seeds` times:
+//!
+//! ```toml
+//! [defaults]
+//! seeds = 4
+//! duration_s = 5.0
+//!
+//! [[scenario]]
+//! name = "simulation-lateral"
+//! study = "simulation"
+//! error_axis = "lateral"
+//! initial_error_mm = [-0.8, -3, 0, 3, 10]
+//! ```
+//!
+//! Fields: `name` (required, unique), `study` (`simulation`, `dynamic`, `comparison`,
+//! `ablation`, `stress`), `seeds` (runs per grid point), `seed` (base seed; by default a hash
+//! of the name, so a scenario's seeds do not change when others are added or filtered out),
+//! and the grid fields `method`, `setting`, `workpiece`, `initial_error_mm`, `error_axis`,
+//! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `mac`, `itc`, `weighting`,
+//! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n` (see
+//! [`RunSpec`] for their meaning and units). An unknown field, a bad value or an
+//! out-of-range value is an error naming the line and the field.
+
+use std::marker::PhantomData;
+
+use serde::Deserialize;
+use serde::de::{self, IntoDeserializer, SeqAccess, Visitor};
+use toml::Spanned;
+
+use crate::error::{Result, ScenarioError};
+use crate::spec::{ErrorAxis, Method, RunSpec, Sampler, Setting, Study, Weighting, Workpiece};
+
+/// The default matrix, as shipped (`scenarios/default.toml`).
+pub const DEFAULT_MATRIX: &str = include_str!("../scenarios/default.toml");
+/// The quick matrix for CI (`scenarios/quick.toml`).
+pub const QUICK_MATRIX: &str = include_str!("../scenarios/quick.toml");
+
+/// One value or a list of values.
+#[derive(Debug, Clone, PartialEq)]
+struct Values<T>(Vec<T>);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Values<T> {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
+        struct V<T>(PhantomData<T>);
+        fn one<'de, T: Deserialize<'de>, E: de::Error>(
+            d: impl de::Deserializer<'de, Error = E>,
+        ) -> core::result::Result<Values<T>, E> {
+            T::deserialize(d).map(|v| Values(vec![v]))
+        }
+        impl<'de, T: Deserialize<'de>> Visitor<'de> for V<T> {
+            type Value = Values<T>;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a value or a non-empty list of values")
+            }
+            fn visit_bool<E: de::Error>(self, v: bool) -> core::result::Result<Values<T>, E> {
+                one(v.into_deserializer())
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> core::result::Result<Values<T>, E> {
+                one(v.into_deserializer())
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> core::result::Result<Values<T>, E> {
+                one(v.into_deserializer())
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> core::result::Result<Values<T>, E> {
+                one(v.into_deserializer())
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> core::result::Result<Values<T>, E> {
+                one(v.into_deserializer())
+            }
+            fn visit_seq<A: SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> core::result::Result<Values<T>, A::Error> {
+                let mut out = Vec::new();
+                while let Some(v) = seq.next_element()? {
+                    out.push(v);
+                }
+                if out.is_empty() {
+                    return Err(de::Error::invalid_length(0, &self));
+                }
+                Ok(Values(out))
+            }
+        }
+        d.deserialize_any(V(PhantomData))
+    }
+}
+
+/// Declares the grid fields once: the TOML table, its merge with the defaults, and the
+/// expansion into runs, in this order.
+macro_rules! grid {
+    ($($field:ident: $ty:ty),* $(,)?) => {
+        /// A `[defaults]` or `[[scenario]]` table.
+        #[derive(Debug, Clone, Default, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Table {
+            name: Option<Spanned<String>>,
+            study: Option<Spanned<Study>>,
+            seeds: Option<Spanned<u32>>,
+            seed: Option<Spanned<u64>>,
+            $($field: Option<Spanned<Values<$ty>>>,)*
+        }
+
+        impl Table {
+            /// This table's fields, the defaults' where this one has none.
+            fn over(self, defaults: &Table) -> Table {
+                Table {
+                    name: self.name,
+                    study: self.study.or_else(|| defaults.study.clone()),
+                    seeds: self.seeds.or_else(|| defaults.seeds.clone()),
+                    seed: self.seed,
+                    $($field: self.$field.or_else(|| defaults.$field.clone()),)*
+                }
+            }
+
+            /// The grid points: every combination of the listed values, the first field
+            /// varying slowest.
+            fn points(&self, base: &RunSpec) -> Vec<(RunSpec, Vec<(&'static str, usize)>)> {
+                let mut points = vec![(base.clone(), Vec::new())];
+                $(
+                    if let Some(values) = &self.$field {
+                        let span = values.span().start;
+                        points = points
+                            .into_iter()
+                            .flat_map(|(spec, spans)| {
+                                values.get_ref().0.iter().map(move |v| {
+                                    let mut s = spec.clone();
+                                    s.$field = v.clone();
+                                    let mut spans = spans.clone();
+                                    spans.push((stringify!($field), span));
+                                    (s, spans)
+                                }).collect::<Vec<_>>()
+                            })
+                            .collect();
+                    }
+                )*
+                points
+            }
+        }
+    };
+}
+
+grid! {
+    method: Method,
+    setting: Setting,
+    workpiece: Workpiece,
+    error_axis: ErrorAxis,
+    initial_error_mm: f64,
+    amplitude_mm: f64,
+    frequency_hz: f64,
+    duration_s: f64,
+    standoff_mm: f64,
+    mac: bool,
+    itc: bool,
+    weighting: Weighting,
+    sampler: Sampler,
+    vision_noise_mm: f64,
+    vision_dropout: f64,
+    ft_noise_n: f64,
+    ft_bias_n: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    #[serde(default)]
+    defaults: Option<Table>,
+    #[serde(default)]
+    scenario: Vec<Spanned<Table>>,
+}
+
+/// One scenario of a file: its name, study and runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Its name.
+    pub name: String,
+    /// Its study.
+    pub study: Study,
+    /// Its runs (grid points times seeds), `index` 0, 1, ...
+    pub runs: Vec<RunSpec>,
+}
+
+/// The 1-based line of byte offset `at` in `text`.
+fn line_of(text: &str, at: usize) -> usize {
+    text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// The seed of replica `replica` of grid point `point`: the same whatever the number of
+/// seeds per point, so `--seeds` only adds or drops replicas.
+fn seed_of(base: u64, point: usize, replica: u32) -> u64 {
+    base.wrapping_add((point as u64) << 20)
+        .wrapping_add(u64::from(replica))
+}
+
+/// FNV-1a of the name: a scenario's base seed when the file gives none.
+fn name_seed(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    }) >> 16
+}
+
+/// Parses a scenario file (`file` names it in errors) and expands every scenario.
+///
+/// # Errors
+/// [`ScenarioError::Parse`] naming the line and the field: TOML syntax, an unknown field, a
+/// value of the wrong type or out of range, a missing or repeated name.
+pub fn parse(text: &str, file: &str) -> Result<Vec<Scenario>> {
+    let parse_error = |message: String| ScenarioError::Parse {
+        file: file.to_owned(),
+        message,
+    };
+    let parsed: File = toml::from_str(text).map_err(|e| {
+        // The line, and its text, which names the field.
+        let line = e.span().map(|s| {
+            let n = line_of(text, s.start);
+            let source = text.lines().nth(n - 1).unwrap_or("").trim();
+            format!("line {n} (`{source}`): ")
+        });
+        parse_error(format!("{}{}", line.unwrap_or_default(), e.message()))
+    })?;
+    let defaults = parsed.defaults.unwrap_or_default();
+    let mut out: Vec<Scenario> = Vec::new();
+    for table in parsed.scenario {
+        let at = line_of(text, table.span().start);
+        let table = table.into_inner().over(&defaults);
+        let Some(name) = table.name.clone() else {
+            return Err(parse_error(format!(
+                "line {at}: [[scenario]] without a `name`"
+            )));
+        };
+        let name_line = line_of(text, name.span().start);
+        let name = name.into_inner();
+        if out.iter().any(|s| s.name == name) {
+            return Err(parse_error(format!(
+                "line {name_line}: field `name`: scenario `{name}` is defined twice"
+            )));
+        }
+        let study = table
+            .study
+            .as_ref()
+            .map_or(Study::Simulation, |s| *s.get_ref());
+        let seeds = table.seeds.as_ref().map_or(1, |s| *s.get_ref());
+        if seeds == 0 {
+            let line = table
+                .seeds
+                .as_ref()
+                .map_or(at, |s| line_of(text, s.span().start));
+            return Err(parse_error(format!(
+                "line {line}: field `seeds`: must be at least 1"
+            )));
+        }
+        let base_seed = table
+            .seed
+            .as_ref()
+            .map_or_else(|| name_seed(&name), |s| *s.get_ref());
+        let base = RunSpec {
+            scenario: name.clone(),
+            study,
+            ..RunSpec::default()
+        };
+        let mut runs = Vec::new();
+        for (p, (point, spans)) in table.points(&base).into_iter().enumerate() {
+            if let Err(ScenarioError::Invalid {
+                field, value, rule, ..
+            }) = point.validate()
+            {
+                let line = spans
+                    .iter()
+                    .find(|(f, _)| *f == field)
+                    .map_or(at, |(_, s)| line_of(text, *s));
+                return Err(parse_error(format!(
+                    "line {line}: field `{field}` of scenario `{name}`: {value} is invalid, must be {rule}"
+                )));
+            }
+            for replica in 0..seeds {
+                let index = runs.len() as u32;
+                runs.push(RunSpec {
+                    index,
+                    replica,
+                    seed: seed_of(base_seed, p, replica),
+                    ..point.clone()
+                });
+            }
+        }
+        out.push(Scenario { name, study, runs });
+    }
+    Ok(out)
+}
+
+/// What to run of a parsed matrix.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Selection {
+    /// Keep scenarios whose name or study contains this text.
+    pub filter: Option<String>,
+    /// Replace every scenario's seeds per grid point.
+    pub seeds: Option<u32>,
+    /// Run only shard `i` of `n` (0-based `i`): every `n`-th run from the `i`-th, over the
+    /// whole selected matrix.
+    pub shard: Option<(usize, usize)>,
+}
+
+/// Parses `i/n` (1-based `i`, as a job array numbers its tasks) into `(i - 1, n)`.
+///
+/// # Errors
+/// [`ScenarioError::Usage`] unless `1 <= i <= n`.
+pub fn parse_shard(text: &str) -> Result<(usize, usize)> {
+    let bad = || {
+        ScenarioError::Usage(format!(
+            "--shard expects i/n with 1 <= i <= n, got `{text}`"
+        ))
+    };
+    let (i, n) = text.split_once('/').ok_or_else(bad)?;
+    let i: usize = i.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    if i == 0 || n == 0 || i > n {
+        return Err(bad());
+    }
+    Ok((i - 1, n))
+}
+
+/// The runs of `scenarios` that `selection` keeps, in matrix order.
+///
+/// # Errors
+/// [`ScenarioError::Usage`] when the filter keeps nothing.
+pub fn select(scenarios: &[Scenario], selection: &Selection) -> Result<Vec<RunSpec>> {
+    let kept: Vec<&Scenario> = scenarios
+        .iter()
+        .filter(|s| {
+            selection.filter.as_ref().is_none_or(|f| {
+                s.name.contains(f.as_str())
+                    || format!("{:?}", s.study)
+                        .to_lowercase()
+                        .contains(&f.to_lowercase())
+            })
+        })
+        .collect();
+    if kept.is_empty() {
+        return Err(ScenarioError::Usage(format!(
+            "--filter `{}` matches no scenario",
+            selection.filter.clone().unwrap_or_default()
+        )));
+    }
+    let mut runs = Vec::new();
+    for s in kept {
+        match selection.seeds {
+            None => runs.extend(s.runs.iter().cloned()),
+            Some(n) => {
+                // Re-expand: the first `n` replicas of every grid point, new ones seeded on.
+                let per = s.runs.iter().map(|r| r.replica).max().map_or(1, |m| m + 1);
+                let base = s.runs.first().map_or(0, |r| r.seed);
+                for (p, point) in s.runs.iter().step_by(per as usize).enumerate() {
+                    for replica in 0..n {
+                        runs.push(RunSpec {
+                            index: p as u32 * n + replica,
+                            replica,
+                            seed: seed_of(base, p, replica),
+                            ..point.clone()
+                        });
+                    }
+                }
+            }
+        }
+    }
+    if let Some((i, n)) = selection.shard {
+        runs = runs.into_iter().skip(i).step_by(n).collect();
+    }
+    Ok(runs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lists_expand_as_a_grid_with_seeds_and_defaults() {
+        let text = r#"
+[defaults]
+seeds = 2
+duration_s = 3.0
+
+[[scenario]]
+name = "grid"
+study = "dynamic"
+workpiece = [1, 2]
+amplitude_mm = [1, 2, 3]
+frequency_hz = 5
+
+[[scenario]]
+name = "one"
+seeds = 1
+method = "spiral"
+duration_s = 4
+"#;
+        let s = parse(text, "t.toml").unwrap();
+        assert_eq!(s.len(), 2);
+        let g = &s[0];
+        assert_eq!(g.study, Study::Dynamic);
+        assert_eq!(g.runs.len(), 2 * 3 * 2);
+        assert_eq!(g.runs[0].workpiece, Workpiece::One);
+        assert_eq!(g.runs[0].amplitude_mm, 1.0);
+        assert_eq!(g.runs[1].replica, 1);
+        assert_eq!(g.runs[2].amplitude_mm, 2.0);
+        assert_eq!(g.runs[6].workpiece, Workpiece::Two);
+        assert!(
+            g.runs
+                .iter()
+                .all(|r| r.frequency_hz == 5.0 && r.duration_s == 3.0)
+        );
+        for (i, r) in g.runs.iter().enumerate() {
+            assert_eq!(r.index as usize, i);
+            assert_eq!(r.seed, seed_of(g.runs[0].seed, i / 2, (i % 2) as u32));
+        }
+        assert_eq!(s[1].runs.len(), 1);
+        assert_eq!(s[1].runs[0].method, Method::Spiral);
+        assert_eq!(
+            s[1].runs[0].duration_s, 4.0,
+            "an integer where a float is due"
+        );
+        assert_ne!(s[0].runs[0].seed, s[1].runs[0].seed);
+    }
+
+    fn error(text: &str) -> String {
+        parse(text, "bad.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn bad_files_name_the_line_and_the_field() {
+        let e = error("[[scenario]]\nname = \"a\"\n\namplitude_mm = -2\n");
+        assert!(
+            e.contains("bad.toml") && e.contains("line 4") && e.contains("amplitude_mm"),
+            "{e}"
+        );
+        let e = error("[[scenario]]\nname = \"a\"\nmethod = \"teleport\"\n");
+        assert!(e.contains("line 3") && e.contains("teleport"), "{e}");
+        let e = error("[[scenario]]\nname = \"a\"\nspeed = 3\n");
+        assert!(e.contains("line 3") && e.contains("speed"), "{e}");
+        let e = error("[[scenario]]\nname = \"a\"\nworkpiece = [1, 3]\n");
+        assert!(e.contains("line 3") && e.contains("workpiece"), "{e}");
+        let e = error("[[scenario]]\nname = \"a\"\n[[scenario]]\nname = \"a\"\n");
+        assert!(e.contains("line 4") && e.contains("twice"), "{e}");
+        let e = error("[[scenario]]\nstudy = \"dynamic\"\n");
+        assert!(e.contains("line 1") && e.contains("name"), "{e}");
+        let e = error("[[scenario]]\nname = \"a\"\nfrequency_hz = []\n");
+        assert!(e.contains("line 3") && e.contains("frequency_hz"), "{e}");
+        let e = error("[[scenario]]\nname = \"a\"\nseeds = 0\n");
+        assert!(e.contains("line 3") && e.contains("seeds"), "{e}");
+        let e = error("[[scenario]\nname = 1");
+        assert!(e.contains("line 1"), "{e}");
+    }
+
+    #[test]
+    fn the_shipped_matrices_parse() {
+        for (text, name) in [(DEFAULT_MATRIX, "default"), (QUICK_MATRIX, "quick")] {
+            let s = parse(text, name).unwrap();
+            assert!(!s.is_empty());
+            let runs = select(&s, &Selection::default()).unwrap();
+            assert!(runs.iter().all(|r| r.validate().is_ok()));
+        }
+    }
+
+    #[test]
+    fn selection_filters_reseeds_and_shards() {
+        let s = parse(
+            "[[scenario]]\nname = \"a\"\nseeds = 3\namplitude_mm = [1, 2]\n[[scenario]]\nname = \"b\"\nstudy = \"stress\"\n",
+            "t",
+        )
+        .unwrap();
+        let all = select(&s, &Selection::default()).unwrap();
+        assert_eq!(all.len(), 7);
+        let only_b = select(
+            &s,
+            &Selection {
+                filter: Some("stress".into()),
+                ..Selection::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(only_b.len(), 1);
+        let two = select(
+            &s,
+            &Selection {
+                seeds: Some(2),
+                ..Selection::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(two.len(), 2 * 2 + 2);
+        // Replicas keep their seeds when the count changes.
+        assert_eq!((two[0].seed, two[1].seed), (all[0].seed, all[1].seed));
+        assert_eq!((two[2].seed, two[2].amplitude_mm), (all[3].seed, 2.0));
+        let mut joined: Vec<RunSpec> = (0..3)
+            .flat_map(|i| {
+                select(
+                    &s,
+                    &Selection {
+                        shard: Some((i, 3)),
+                        ..Selection::default()
+                    },
+                )
+                .unwrap()
+            })
+            .collect();
+        joined.sort_by_key(|r| (r.scenario.clone(), r.index));
+        assert_eq!(joined, all, "the shards partition the matrix");
+        assert!(
+            select(
+                &s,
+                &Selection {
+                    filter: Some("zzz".into()),
+                    ..Selection::default()
+                }
+            )
+            .is_err()
+        );
+        assert_eq!(parse_shard("2/4").unwrap(), (1, 4));
+        for bad in ["0/4", "5/4", "x", "1/0", "1-2"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
+}

@@ -1,0 +1,71 @@
+//! Errors of the scenario layer: bad scenario files, invalid runs, report I/O.
+
+/// What can go wrong building, running or reporting scenarios.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// A scenario file that does not parse (the message names the line, column and key).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file (or `<built-in>`).
+        file: String,
+        /// The parser's message, with the line and the field.
+        message: String,
+    },
+    /// A value outside its range.
+    #[error("scenario `{scenario}`: {field} = {value} is invalid: must be {rule}")]
+    Invalid {
+        /// The scenario.
+        scenario: String,
+        /// The field.
+        field: &'static str,
+        /// The value as written.
+        value: String,
+        /// The rule it breaks.
+        rule: &'static str,
+    },
+    /// A run could not be built (a component rejected its config).
+    #[error("building run `{scenario}` #{index}: {message}")]
+    Build {
+        /// The scenario.
+        scenario: String,
+        /// The run index.
+        index: u32,
+        /// What failed.
+        message: String,
+    },
+    /// A bad `--shard i/n` or `--filter`.
+    #[error("{0}")]
+    Usage(String),
+    /// Reading or writing a report file.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A `runs.jsonl` line that does not parse.
+    #[error("{path}:{line}: {message}")]
+    Record {
+        /// The file.
+        path: String,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Result with [`ScenarioError`].
+pub type Result<T> = core::result::Result<T, ScenarioError>;
+
+impl ScenarioError {
+    /// An I/O error on `path`.
+    pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
+        ScenarioError::Io {
+            path: path.as_ref().display().to_string(),
+            source,
+        }
+    }
+}

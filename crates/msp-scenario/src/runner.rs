@@ -1,0 +1,393 @@
+//! Runs: one [`RunSpec`] through msp-plant's closed loop to a [`RunResult`], and many of them
+//! on every core with results that do not depend on the thread count.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+use msp_control::{ExplorationRecord, Trigger};
+use msp_plant::{Arm4, SimulateOptions, StopReason, World, simulate_observed};
+use msp_types::{Decision, FeatureVector, HoleFeatures};
+
+use crate::build::{AnyController, build};
+use crate::metrics::{
+    COLLISION_OFF_N, COLLISION_ON_N, Confusion, collisions, force_stats, shape_error, tracking,
+};
+use crate::setting::ControlSetting;
+use crate::spec::RunSpec;
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// The controller decided Finish.
+    Finished,
+    /// The duration elapsed without a Finish.
+    Timeout,
+    /// The run could not be built, or the plant or controller failed (the message says which).
+    Failed(String),
+}
+
+/// One exploration of an MSP run, judged against the ground truth at that moment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExplorationPoint {
+    /// Time, s.
+    pub t_s: f64,
+    /// What triggered it (`touch`, `settled`, `overload`, `bounce`, `vision`, `stall`).
+    pub trigger: String,
+    /// `|X_e^t - B|` after the exploration, mm.
+    pub target_error_mm: f64,
+    /// Largest wall-angle error of the corrected features, degrees (`None`: update failed).
+    pub angle_error_deg: Option<f64>,
+    /// Largest wall-depth error of the corrected features, mm.
+    pub depth_error_mm: Option<f64>,
+    /// Largest wall-angle error of the estimate before the corrections, degrees.
+    pub raw_angle_error_deg: Option<f64>,
+    /// Largest wall-depth error of the estimate before the corrections, mm.
+    pub raw_depth_error_mm: Option<f64>,
+    /// Whether this exploration made a decision (a settled contact).
+    pub decided: bool,
+    /// The decision (or the masses' verdict, if not `decided`) was Finish.
+    pub finish: bool,
+    /// Fused mass on Finish.
+    pub m_finish: f64,
+    /// The plant's ground truth said finished.
+    pub truth_finished: bool,
+}
+
+/// A decimated trace of the run, for plots (kept for replica 0 of each grid point).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RunTrace {
+    /// Time, s.
+    pub t_s: Vec<f64>,
+    /// True contact-force magnitude, N.
+    pub force_n: Vec<f64>,
+    /// `|X_c - X|`, mm.
+    pub tracking_mm: Vec<f64>,
+    /// `|X_e - B|`: the controller's target against the true target, mm.
+    pub target_error_mm: Vec<f64>,
+}
+
+/// Everything measured in one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// The run.
+    pub spec: RunSpec,
+    /// How it ended.
+    pub status: RunStatus,
+    /// Finish decided while the ground truth said finished, within the duration, and the
+    /// contact force never reached `F_max`.
+    pub success: bool,
+    /// A Finish while the ground truth said unfinished.
+    pub false_finish: bool,
+    /// Time of the Finish decision, s.
+    pub time_to_finish_s: Option<f64>,
+    /// First time the plant's ground truth said finished (seated with the preload held for
+    /// the dwell), s: the measure for a controller that never decides.
+    pub seated_at_s: Option<f64>,
+    /// `|X_e - B|` at the end, mm.
+    pub final_target_error_mm: f64,
+    /// Largest wall-angle error of the final belief, degrees (MSP only).
+    pub angle_error_deg: Option<f64>,
+    /// Largest wall-depth error of the final belief, mm (MSP only).
+    pub depth_error_mm: Option<f64>,
+    /// Peak contact force, N.
+    pub peak_force_n: f64,
+    /// Mean contact force above the 2 N filter, N.
+    pub mean_contact_force_n: Option<f64>,
+    /// Collisions: contact onsets above 2 N.
+    pub collisions: u32,
+    /// Peak force of each collision, N.
+    pub collision_peaks_n: Vec<f64>,
+    /// RMS of `|X_c - X|`, mm.
+    pub tracking_rms_mm: f64,
+    /// Largest `|X_c - X|`, mm.
+    pub tracking_max_mm: f64,
+    /// Largest step of `X_c` between trace samples (0.1 ms apart), mm.
+    pub command_max_jump_mm: f64,
+    /// Decisions against the ground truth.
+    pub confusion: Confusion,
+    /// The explorations (MSP only).
+    pub explorations: Vec<ExplorationPoint>,
+    /// Safety retreats (MSP only).
+    pub retreats: u64,
+    /// Simulated time, s.
+    pub sim_time_s: f64,
+    /// The decimated trace (replica 0 of each grid point only).
+    pub trace: Option<RunTrace>,
+}
+
+/// Trace samples every 0.1 ms of simulated time.
+const TRACE_PERIOD_S: f64 = 1e-4;
+/// The kept trace: one point per 5 ms.
+const KEEP_EVERY: usize = 50;
+
+struct Observed {
+    force: Vec<(f64, f64)>,
+    track: Vec<(Vector2<f64>, Vector2<f64>)>,
+    explorations: Vec<ExplorationPoint>,
+    confusion: Confusion,
+    seen: usize,
+    trace: Option<RunTrace>,
+}
+
+fn deg(rad: f64) -> f64 {
+    rad.to_degrees()
+}
+
+fn trigger_name(t: &Trigger) -> &'static str {
+    match t {
+        Trigger::Touch(_) => "touch",
+        Trigger::Settled(_) => "settled",
+        Trigger::Overload(_) => "overload",
+        Trigger::Bounce(_) => "bounce",
+        Trigger::Vision => "vision",
+        Trigger::Stall => "stall",
+    }
+}
+
+fn features_error(v: &Option<[f64; 6]>, truth: &HoleFeatures) -> Option<(f64, f64)> {
+    let f = HoleFeatures::from_vector(&FeatureVector::from_row_slice(v.as_ref()?)).ok()?;
+    let (a, d) = shape_error(&f, truth);
+    Some((deg(a), d * 1e3))
+}
+
+fn point(r: &ExplorationRecord, truth: &HoleFeatures, truth_finished: bool) -> ExplorationPoint {
+    let corrected = features_error(&r.corrected, truth);
+    let raw = features_error(&r.estimate, truth);
+    ExplorationPoint {
+        t_s: r.t,
+        trigger: trigger_name(&r.trigger).into(),
+        target_error_mm: (r.target - truth.target()).norm() * 1e3,
+        angle_error_deg: corrected.map(|c| c.0),
+        depth_error_mm: corrected.map(|c| c.1),
+        raw_angle_error_deg: raw.map(|c| c.0),
+        raw_depth_error_mm: raw.map(|c| c.1),
+        decided: r.decided,
+        finish: r.decision.decision() == Decision::Finish,
+        m_finish: r.decision.m_finish(),
+        truth_finished,
+    }
+}
+
+impl Observed {
+    fn new(keep_trace: bool) -> Self {
+        Self {
+            force: Vec::new(),
+            track: Vec::new(),
+            explorations: Vec::new(),
+            confusion: Confusion::default(),
+            seen: 0,
+            trace: keep_trace.then(RunTrace::default),
+        }
+    }
+
+    /// New exploration records, judged against `truth` (the truth at the trace sample that
+    /// follows them, at most 0.1 ms later).
+    fn take_explorations(
+        &mut self,
+        log: &[ExplorationRecord],
+        truth: &HoleFeatures,
+        finished: bool,
+    ) {
+        for r in log.iter().skip(self.seen) {
+            let p = point(r, truth, finished);
+            if p.decided {
+                self.confusion.add(p.finish, finished);
+            }
+            self.explorations.push(p);
+        }
+        self.seen = log.len();
+    }
+
+    fn observe(&mut self, world: &World<Arm4, 4>, c: &AnyController) {
+        let truth = world.truth();
+        let force = truth.contact_force.norm();
+        self.force.push((truth.t, force));
+        let xc = c.command_position();
+        self.track.push((xc, truth.x_end));
+        self.take_explorations(c.log(), &truth.features, truth.finished);
+        if let Some(trace) = &mut self.trace
+            && self.force.len() % KEEP_EVERY == 1
+        {
+            trace.t_s.push(truth.t);
+            trace.force_n.push(force);
+            trace.tracking_mm.push((xc - truth.x_end).norm() * 1e3);
+            trace
+                .target_error_mm
+                .push((c.cartesian().target() - truth.features.target()).norm() * 1e3);
+        }
+    }
+}
+
+/// A result for a run that could not be run at all.
+fn failed(spec: &RunSpec, message: String) -> RunResult {
+    RunResult {
+        spec: spec.clone(),
+        status: RunStatus::Failed(message),
+        success: false,
+        false_finish: false,
+        time_to_finish_s: None,
+        seated_at_s: None,
+        final_target_error_mm: f64::NAN,
+        angle_error_deg: None,
+        depth_error_mm: None,
+        peak_force_n: f64::NAN,
+        mean_contact_force_n: None,
+        collisions: 0,
+        collision_peaks_n: Vec::new(),
+        tracking_rms_mm: f64::NAN,
+        tracking_max_mm: f64::NAN,
+        command_max_jump_mm: f64::NAN,
+        confusion: Confusion::default(),
+        explorations: Vec::new(),
+        retreats: 0,
+        sim_time_s: 0.0,
+        trace: None,
+    }
+}
+
+/// Runs one spec. Never panics and never fails: a run that cannot be built or whose plant or
+/// controller fails comes back with [`RunStatus::Failed`] and its message.
+pub fn run(spec: &RunSpec) -> RunResult {
+    let (mut world, mut controller) = match build(spec) {
+        Ok(x) => x,
+        Err(e) => return failed(spec, e.to_string()),
+    };
+    let setting = ControlSetting::of(spec.setting);
+    let every = ((TRACE_PERIOD_S / setting.dt_s).round() as u32).max(1);
+    let options = SimulateOptions {
+        control_period_steps: 1,
+        trace_every_steps: every,
+        trace_capacity: (spec.duration_s / TRACE_PERIOD_S) as usize + 2,
+    };
+    let mut obs = Observed::new(spec.replica == 0);
+    let outcome = simulate_observed(
+        &mut world,
+        &mut controller,
+        spec.duration_s,
+        &options,
+        |w, c| obs.observe(w, c),
+    );
+    let record = match outcome {
+        Ok(r) => r,
+        Err(e) => return failed(spec, e.to_string()),
+    };
+    // The explorations of the last control step (a Finish stops the loop before the next
+    // trace sample): judged against the final truth.
+    obs.take_explorations(
+        controller.log(),
+        &record.truth.features,
+        record.truth.finished,
+    );
+    let finished = record.stop == StopReason::Finished;
+    let truth = &record.truth;
+    let false_finish = finished && !truth.finished;
+    let fs = force_stats(obs.force.iter().map(|s| s.1));
+    let cols = collisions(obs.force.iter().copied(), COLLISION_ON_N, COLLISION_OFF_N);
+    let tr = tracking(obs.track.iter().copied());
+    let seated_at_s = record
+        .trace
+        .iter()
+        .find(|s| s.finished)
+        .map(|s| s.t)
+        .or((finished && truth.finished).then_some(truth.t));
+    let shape = controller
+        .belief()
+        .and_then(|b| HoleFeatures::from_vector(b.mean()).ok())
+        .map(|f| shape_error(&f, &truth.features));
+    let success = finished && truth.finished && fs.peak_n < 10.0;
+    RunResult {
+        spec: spec.clone(),
+        status: if finished {
+            RunStatus::Finished
+        } else {
+            RunStatus::Timeout
+        },
+        success,
+        false_finish,
+        time_to_finish_s: finished.then_some(truth.t),
+        seated_at_s,
+        final_target_error_mm: (controller.cartesian().target() - truth.features.target()).norm()
+            * 1e3,
+        angle_error_deg: shape.map(|s| deg(s.0)),
+        depth_error_mm: shape.map(|s| s.1 * 1e3),
+        peak_force_n: fs.peak_n,
+        mean_contact_force_n: fs.mean_contact_n,
+        collisions: cols.len() as u32,
+        collision_peaks_n: cols.iter().map(|c| c.peak_n).collect(),
+        tracking_rms_mm: tr.rms_m * 1e3,
+        tracking_max_mm: tr.max_m * 1e3,
+        command_max_jump_mm: tr.max_jump_m * 1e3,
+        confusion: obs.confusion,
+        explorations: obs.explorations,
+        retreats: controller.retreats(),
+        sim_time_s: truth.t,
+        trace: obs.trace,
+    }
+}
+
+/// Where a batch of runs is.
+#[derive(Debug, Clone)]
+pub struct Progress {
+    /// Runs done.
+    pub done: usize,
+    /// Runs in the batch.
+    pub total: usize,
+    /// Wall time so far, s.
+    pub elapsed_s: f64,
+    /// Estimated wall time left, s.
+    pub eta_s: f64,
+    /// The label of the run just done.
+    pub last: String,
+}
+
+/// Runs every spec on `threads` workers (at least one). The result `i` is the run of
+/// `specs[i]`, the same whatever the thread count: each run depends only on its spec.
+/// `progress` is called after each run.
+pub fn run_many(
+    specs: &[RunSpec],
+    threads: usize,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Vec<RunResult> {
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let slots: Mutex<Vec<Option<RunResult>>> = Mutex::new(vec![None; specs.len()]);
+    let start = Instant::now();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1).min(specs.len().max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(spec) = specs.get(i) else { break };
+                    // A bug in a component must not take the batch down with it.
+                    let result =
+                        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(spec)))
+                            .unwrap_or_else(|_| failed(spec, "the run panicked".into()));
+                    let label = format!("{} #{}", spec.scenario, spec.index);
+                    if let Ok(mut s) = slots.lock() {
+                        s[i] = Some(result);
+                    }
+                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    let elapsed = start.elapsed().as_secs_f64();
+                    progress(&Progress {
+                        done: d,
+                        total: specs.len(),
+                        elapsed_s: elapsed,
+                        eta_s: elapsed / d as f64 * (specs.len() - d) as f64,
+                        last: label,
+                    });
+                }
+            });
+        }
+    });
+    let slots = slots.into_inner().unwrap_or_else(|p| p.into_inner());
+    slots
+        .into_iter()
+        .zip(specs)
+        .map(|(r, s)| r.unwrap_or_else(|| failed(s, "the worker running it stopped".into())))
+        .collect()
+}

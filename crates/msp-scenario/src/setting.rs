@@ -1,0 +1,105 @@
+//! The numbers behind [`Setting`]: impedance, sliding-mode gains, plant step, contact
+//! stiffness, reference speed and desired force.
+//!
+//! The inner loop must track faster than the outer force loop closes. With the contact
+//! stiffness `k`, the force loop of (61) closes in about `B_d / (k + K_d)`; the sliding
+//! surface (64) in `1 / lambda`.
+//! - **Scaled** (the bulk of the matrix): the experiment impedance of 5.2.1
+//!   (`B_d = 101`: 1 ms at `k = 1e5` N/m) with `lambda = 2000` (0.5 ms), 2 us plant and
+//!   control steps. The ratio is 2; the step resolves `lambda` 250-fold.
+//! - **Paper** (5.1.1 as printed): `M_d = 1e-7`, `B_d = 5.05`, `K_d = 1500`, `lambda = 50000`
+//!   (20 us), at a 1 us step (`lambda dt = 0.05`) on the same 1e5 N/m contact. With
+//!   `M_d = 1e-7` the model (61) passes every change of the measured force straight into the
+//!   command's acceleration (`X_c'' = (F_d - F_e - B_d y' - K_d y) / M_d`), and the sliding
+//!   mode feeds that acceleration forward: at 1 us the tool chatters in contact (peaks above
+//!   100 N, thousands of safety retreats), at 0.1 us it is quiet but the stiff `K_d` holds the
+//!   seat force near the preload. The report shows this row as measured; it does not reach
+//!   the paper's bounds.
+//! - **PaperLambda**: the paper's `lambda = 50000` with the experiment impedance, at 1 us:
+//!   the inner loop of (63)-(68) exactly as printed. 2x slower per simulated second than the
+//!   scaled setting.
+
+use nalgebra::{Matrix4, Vector4};
+
+use msp_control::ImpedanceParams;
+
+use crate::spec::Setting;
+
+/// The resolved numbers of a [`Setting`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlSetting {
+    /// `M_d`, `B_d`, `K_d` of (61).
+    pub impedance: ImpedanceParams<2>,
+    /// `lambda` of (64) on both axes, 1/s (the boundary layer is `K-hat / lambda`).
+    pub lambda: f64,
+    /// Plant and control step, s.
+    pub dt_s: f64,
+    /// Contact stiffness of the plant, N/m.
+    pub contact_stiffness_n_m: f64,
+    /// Natural frequency of the reference filter that smooths `X_e`, rad/s.
+    pub reference_omega: f64,
+    /// Largest speed of the smoothed reference, m/s.
+    pub max_speed_m_s: f64,
+    /// Desired contact force `F_d`, N (between the preload 5 N and `F_max` 10 N).
+    pub f_desired_n: f64,
+    /// `M-bar` of (69), kg m^2.
+    pub m_bar: Matrix4<f64>,
+}
+
+impl ControlSetting {
+    /// The numbers of `setting`.
+    pub fn of(setting: Setting) -> Self {
+        let m_bar = Matrix4::from_diagonal(&Vector4::new(0.005, 0.0015, 0.0015, 0.01));
+        match setting {
+            Setting::Scaled => Self {
+                impedance: ImpedanceParams::experiment(),
+                lambda: 2000.0,
+                dt_s: 2e-6,
+                contact_stiffness_n_m: 1e5,
+                reference_omega: 40.0,
+                max_speed_m_s: 0.03,
+                f_desired_n: 6.5,
+                m_bar,
+            },
+            Setting::Paper => Self {
+                impedance: ImpedanceParams::simulation(),
+                lambda: 50_000.0,
+                dt_s: 1e-6,
+                ..Self::of(Setting::Scaled)
+            },
+            Setting::PaperLambda => Self {
+                lambda: 50_000.0,
+                dt_s: 1e-6,
+                ..Self::of(Setting::Scaled)
+            },
+        }
+    }
+
+    /// The force loop's time constant `B_d / (k + K_d)` on the insertion axis, s.
+    pub fn force_loop_time_constant_s(&self) -> f64 {
+        self.impedance.b_d[0] / (self.contact_stiffness_n_m + self.impedance.k_d[0])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_inner_loop_is_faster_than_the_force_loop_and_resolved_by_the_step() {
+        for s in [Setting::Scaled, Setting::Paper, Setting::PaperLambda] {
+            let c = ControlSetting::of(s);
+            let inner = 1.0 / c.lambda;
+            assert!(
+                c.force_loop_time_constant_s() >= 2.0 * inner,
+                "{s:?}: force loop {} s, inner {inner} s",
+                c.force_loop_time_constant_s()
+            );
+            assert!(c.lambda * c.dt_s <= 0.05, "{s:?}: lambda dt");
+            assert!(c.f_desired_n > 5.0 && c.f_desired_n < 10.0);
+        }
+        let p = ControlSetting::of(Setting::Paper);
+        assert_eq!(p.lambda, 50_000.0, "the paper's own lambda (67)");
+        assert_eq!(p.impedance, ImpedanceParams::simulation());
+    }
+}

@@ -1,0 +1,367 @@
+//! One run, fully resolved: which controller, in which world, from which seed.
+//!
+//! A [`RunSpec`] is what a scenario file expands to (one per seed and grid point) and what
+//! every line of `runs.jsonl` carries, so a run can be repeated from its line alone.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, ScenarioError};
+
+/// The study of the paper a run belongs to (the report groups by it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Study {
+    /// 5.1: a static object from initial target errors of -0.8 to 10 mm (Figs. 9-14).
+    Simulation,
+    /// 5.2: workpieces 1 and 2 on the moving platform (Figs. 18-19).
+    Dynamic,
+    /// 5.2.3, Fig. 20: MSP + impedance against the baselines.
+    Comparison,
+    /// 5.1.2's claim that MAC and ITC improve accuracy, and the estimator variants.
+    Ablation,
+    /// Beyond the paper: larger errors, faster platforms, noisier sensors.
+    Stress,
+}
+
+impl Study {
+    /// Every study, in report order.
+    pub const ALL: [Study; 5] = [
+        Study::Simulation,
+        Study::Dynamic,
+        Study::Comparison,
+        Study::Ablation,
+        Study::Stress,
+    ];
+
+    /// The heading the report gives the study.
+    pub fn title(self) -> &'static str {
+        match self {
+            Study::Simulation => "Simulation study (5.1): static object, initial target errors",
+            Study::Dynamic => "Dynamic effects (5.2): moving platform, workpieces 1 and 2",
+            Study::Comparison => "Method comparison (5.2.3, Fig. 20)",
+            Study::Ablation => "Ablations and variants (5.1.2)",
+            Study::Stress => "Stress band (beyond the paper)",
+        }
+    }
+}
+
+/// The controller of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The MSP strategy with the pliability model of (61) (the paper's method).
+    MspImpedance,
+    /// Baseline 1 of Fig. 20: the MSP strategy without the impedance model (`X_c = X_e`).
+    MspRigid,
+    /// Baseline 2 of Fig. 20: variable impedance (Duan et al. 2018) towards the initial
+    /// estimate, without MSP.
+    VariableImpedance,
+    /// Baseline 3 (not in the paper): spiral search with force-threshold hole detection.
+    Spiral,
+}
+
+impl Method {
+    /// Every method, in the order of Fig. 20 (the paper's method first).
+    pub const ALL: [Method; 4] = [
+        Method::MspImpedance,
+        Method::MspRigid,
+        Method::VariableImpedance,
+        Method::Spiral,
+    ];
+
+    /// Its label in the report.
+    pub fn label(self) -> &'static str {
+        match self {
+            Method::MspImpedance => "MSP + impedance",
+            Method::MspRigid => "MSP without impedance",
+            Method::VariableImpedance => "variable impedance without MSP",
+            Method::Spiral => "spiral search",
+        }
+    }
+
+    /// Whether the method runs the MSP strategy (and so estimates and decides).
+    pub fn uses_msp(self) -> bool {
+        matches!(self, Method::MspImpedance | Method::MspRigid)
+    }
+}
+
+/// The control and plant setting: the paper's own numbers, or the scaled setting the bulk of
+/// the matrix runs (see [`crate::setting`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Setting {
+    /// The experiment impedance of 5.2.1 with `lambda` scaled to 2000, 2 us steps, a
+    /// 1e5 N/m contact.
+    Scaled,
+    /// The simulation values of 5.1.1: `M_d = 1e-7`, `B_d = 5.05`, `K_d = 1500`,
+    /// `lambda = 50000`, at a 1 us step.
+    Paper,
+    /// The paper's `lambda = 50000` (67) with the experiment impedance, at a 1 us step.
+    PaperLambda,
+}
+
+/// Which workpiece of 5.2.1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(try_from = "u8", into = "u8")]
+pub enum Workpiece {
+    /// Workpiece 1 (the simulation's hole too).
+    One,
+    /// Workpiece 2.
+    Two,
+}
+
+impl TryFrom<u8> for Workpiece {
+    type Error = String;
+    fn try_from(v: u8) -> core::result::Result<Self, String> {
+        match v {
+            1 => Ok(Workpiece::One),
+            2 => Ok(Workpiece::Two),
+            _ => Err(format!("workpiece must be 1 or 2, got {v}")),
+        }
+    }
+}
+
+impl From<Workpiece> for u8 {
+    fn from(w: Workpiece) -> u8 {
+        match w {
+            Workpiece::One => 1,
+            Workpiece::Two => 2,
+        }
+    }
+}
+
+/// The axis the initial target error lies on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorAxis {
+    /// Across the hole (base y).
+    Lateral,
+    /// Along the insertion axis (base x, the platform's axis of 5.2.1).
+    Depth,
+}
+
+/// The estimator's weighting (11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Weighting {
+    /// (11) as printed.
+    AsPrinted,
+    /// The plain Bayesian product.
+    Product,
+}
+
+/// The estimator's particle sampler.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampler {
+    /// Hybrid Monte Carlo (the paper's).
+    Hmc,
+    /// Exact Gaussian draws by Cholesky.
+    Exact,
+}
+
+/// One run, fully resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Name of the scenario the run belongs to.
+    pub scenario: String,
+    /// The study it belongs to.
+    pub study: Study,
+    /// Index of the run within its scenario (0-based).
+    pub index: u32,
+    /// Which seed of its grid point the run is (0-based; replica 0 keeps a trace for plots).
+    pub replica: u32,
+    /// Seed of the world and the controller.
+    pub seed: u64,
+    /// The controller.
+    pub method: Method,
+    /// The control and plant setting.
+    pub setting: Setting,
+    /// The workpiece.
+    pub workpiece: Workpiece,
+    /// Initial error of the target (all three vertices shifted), mm.
+    pub initial_error_mm: f64,
+    /// The axis of the initial error.
+    pub error_axis: ErrorAxis,
+    /// Platform amplitude `A`, mm (0: static).
+    pub amplitude_mm: f64,
+    /// Platform frequency `f`, Hz.
+    pub frequency_hz: f64,
+    /// Longest simulated time, s.
+    pub duration_s: f64,
+    /// Tool tip in front of the hole mouth at the start, mm.
+    pub standoff_mm: f64,
+    /// Memory adjustment (16)-(35) on.
+    pub mac: bool,
+    /// Inertia thinking (36)-(45) on.
+    pub itc: bool,
+    /// The weighting (11).
+    pub weighting: Weighting,
+    /// The sampler.
+    pub sampler: Sampler,
+    /// Camera noise `omega_e`, mm per coordinate.
+    pub vision_noise_mm: f64,
+    /// Probability that a camera frame is lost.
+    pub vision_dropout: f64,
+    /// F/T sensor noise, N.
+    pub ft_noise_n: f64,
+    /// F/T sensor bias on each axis, N.
+    pub ft_bias_n: f64,
+}
+
+impl Default for RunSpec {
+    /// MSP + impedance in the scaled setting on workpiece 1, a 3 mm lateral error, static,
+    /// 5 s at most, 5 mm standoff (camera occluded, 5.1.1), both corrections, (11) as printed,
+    /// HMC, 1 mm camera noise, 0.05 N F/T noise, no bias.
+    fn default() -> Self {
+        Self {
+            scenario: "run".into(),
+            study: Study::Simulation,
+            index: 0,
+            replica: 0,
+            seed: 0,
+            method: Method::MspImpedance,
+            setting: Setting::Scaled,
+            workpiece: Workpiece::One,
+            initial_error_mm: 3.0,
+            error_axis: ErrorAxis::Lateral,
+            amplitude_mm: 0.0,
+            frequency_hz: 1.0,
+            duration_s: 5.0,
+            standoff_mm: 5.0,
+            mac: true,
+            itc: true,
+            weighting: Weighting::AsPrinted,
+            sampler: Sampler::Hmc,
+            vision_noise_mm: 1.0,
+            vision_dropout: 0.0,
+            ft_noise_n: 0.05,
+            ft_bias_n: 0.0,
+        }
+    }
+}
+
+impl RunSpec {
+    /// Checks every value.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field, the value and the rule.
+    pub fn validate(&self) -> Result<()> {
+        let check = |field: &'static str, v: f64, ok: bool, rule: &'static str| {
+            if v.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(ScenarioError::Invalid {
+                    scenario: self.scenario.clone(),
+                    field,
+                    value: v.to_string(),
+                    rule,
+                })
+            }
+        };
+        check(
+            "initial_error_mm",
+            self.initial_error_mm,
+            self.initial_error_mm.abs() <= 30.0,
+            "within +-30 mm",
+        )?;
+        check(
+            "amplitude_mm",
+            self.amplitude_mm,
+            (0.0..=10.0).contains(&self.amplitude_mm),
+            "in [0, 10] mm",
+        )?;
+        check(
+            "frequency_hz",
+            self.frequency_hz,
+            self.frequency_hz > 0.0 && self.frequency_hz <= 50.0,
+            "in (0, 50] Hz",
+        )?;
+        check(
+            "duration_s",
+            self.duration_s,
+            self.duration_s > 0.0 && self.duration_s <= 120.0,
+            "in (0, 120] s",
+        )?;
+        check(
+            "standoff_mm",
+            self.standoff_mm,
+            (1.0..=100.0).contains(&self.standoff_mm),
+            "in [1, 100] mm",
+        )?;
+        check(
+            "vision_noise_mm",
+            self.vision_noise_mm,
+            self.vision_noise_mm >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "vision_dropout",
+            self.vision_dropout,
+            (0.0..=1.0).contains(&self.vision_dropout),
+            "in [0, 1]",
+        )?;
+        check(
+            "ft_noise_n",
+            self.ft_noise_n,
+            self.ft_noise_n >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "ft_bias_n",
+            self.ft_bias_n,
+            self.ft_bias_n.abs() <= 5.0,
+            "within +-5 N",
+        )?;
+        Ok(())
+    }
+
+    /// A short label of what varies between runs: method, error, platform.
+    pub fn label(&self) -> String {
+        format!(
+            "{} | {:+} mm {} | A {} mm f {} Hz | wp {}",
+            self.method.label(),
+            self.initial_error_mm,
+            match self.error_axis {
+                ErrorAxis::Lateral => "lateral",
+                ErrorAxis::Depth => "depth",
+            },
+            self.amplitude_mm,
+            self.frequency_hz,
+            u8::from(self.workpiece)
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_is_valid_and_round_trips_through_json() {
+        let s = RunSpec::default();
+        s.validate().unwrap();
+        let j = serde_json::to_string(&s).unwrap();
+        assert!(j.contains("\"workpiece\":1"), "{j}");
+        assert!(j.contains("\"method\":\"msp_impedance\""), "{j}");
+        let back: RunSpec = serde_json::from_str(&j).unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn invalid_values_name_the_field() {
+        let s = RunSpec {
+            amplitude_mm: -1.0,
+            ..RunSpec::default()
+        };
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("amplitude_mm") && e.contains("-1"), "{e}");
+        let s = RunSpec {
+            duration_s: f64::NAN,
+            ..RunSpec::default()
+        };
+        assert!(s.validate().unwrap_err().to_string().contains("duration_s"));
+        assert!(serde_json::from_str::<Workpiece>("3").is_err());
+    }
+}
