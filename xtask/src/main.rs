@@ -4,9 +4,12 @@
 //! cargo xtask test            fmt check, clippy -D warnings, every test and doctest
 //! cargo xtask props [CASES]   the property tests (names starting with `prop_`), 10000 cases each
 //! cargo xtask bench [FILTER]  the criterion benchmarks, medians to target/msp-bench.json
+//! cargo xtask scenarios       the scenario matrix, report in target/msp-report/
+//! cargo xtask merge           join sharded scenario runs into one report
 //! ```
 
 mod bench;
+mod scenarios;
 
 use std::env;
 use std::path::{Path, PathBuf};
@@ -28,8 +31,10 @@ fn main() -> ExitCode {
         Some("test") => test(),
         Some("props") => props(args.get(1).map(String::as_str)),
         Some("bench") => bench::bench(&args[1..]),
+        Some("scenarios") => scenarios::scenarios(&args[1..], &root()),
+        Some("merge") => scenarios::merge(&args[1..], &root()),
         Some("help" | "-h" | "--help") | None => {
-            print!("{USAGE}");
+            print!("{USAGE}{}", scenarios::USAGE);
             Ok(())
         }
         Some(other) => Err(format!("unknown task `{other}`\n\n{USAGE}")),

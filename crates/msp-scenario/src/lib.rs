@@ -14,3 +14,5 @@ pub mod runner;
 pub use runner::{Progress, RunResult, RunStatus, run, run_many};
 pub mod config;
 pub use config::{Scenario, Selection, parse, select};
+pub mod plot;
+pub mod report;

@@ -1,0 +1,1011 @@
+//! The report of a batch of runs: `runs.jsonl` (one line per run: its spec and every
+//! metric), `summary.md` (per study, our figures beside the paper's, with pass/fail against
+//! the paper's bounds) and SVG plots in the form of the paper's figures.
+//!
+//! The report is a pure function of the set of runs: runs are put in a canonical order
+//! first, so one run of the matrix and the merge of its shards give the same files.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::error::{Result, ScenarioError};
+use crate::metrics::{Confusion, median};
+use crate::plot::{BarChart, BarGroup, LineChart, Mark, Matrix, Series};
+use crate::runner::{RunResult, RunStatus};
+use crate::spec::{ErrorAxis, Method, RunSpec, Setting, Study};
+
+/// The canonical order: by study, scenario, run index.
+pub fn sort(results: &mut [RunResult]) {
+    results.sort_by(|a, b| {
+        (a.spec.study, &a.spec.scenario, a.spec.index).cmp(&(
+            b.spec.study,
+            &b.spec.scenario,
+            b.spec.index,
+        ))
+    });
+}
+
+/// `runs.jsonl`: one JSON object per line.
+///
+/// # Errors
+/// When a result does not serialise (it always does).
+pub fn to_jsonl(results: &[RunResult]) -> Result<String> {
+    let mut out = String::new();
+    for r in results {
+        let line = serde_json::to_string(r).map_err(|e| ScenarioError::Record {
+            path: "runs.jsonl".into(),
+            line: out.lines().count() + 1,
+            message: e.to_string(),
+        })?;
+        out.push_str(&line);
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+/// Parses `runs.jsonl` text (`path` names it in errors); blank lines are skipped.
+///
+/// # Errors
+/// [`ScenarioError::Record`] naming the line that does not parse.
+pub fn from_jsonl(text: &str, path: &str) -> Result<Vec<RunResult>> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            serde_json::from_str(l).map_err(|e| ScenarioError::Record {
+                path: path.to_owned(),
+                line: i + 1,
+                message: e.to_string(),
+            })
+        })
+        .collect()
+}
+
+/// Joins several `runs.jsonl` (shards) into one set; a run present twice (same scenario and
+/// index) is an error unless both copies are identical.
+///
+/// # Errors
+/// [`ScenarioError::Record`] for a conflicting duplicate.
+pub fn merge(parts: Vec<Vec<RunResult>>) -> Result<Vec<RunResult>> {
+    let mut by_key: BTreeMap<(String, u32), RunResult> = BTreeMap::new();
+    for r in parts.into_iter().flatten() {
+        let key = (r.spec.scenario.clone(), r.spec.index);
+        match by_key.get(&key) {
+            Some(existing) if *existing != r => {
+                return Err(ScenarioError::Record {
+                    path: "merge".into(),
+                    line: 0,
+                    message: format!(
+                        "run `{}` #{} appears twice with different results",
+                        key.0, key.1
+                    ),
+                });
+            }
+            _ => {
+                by_key.insert(key, r);
+            }
+        }
+    }
+    let mut out: Vec<RunResult> = by_key.into_values().collect();
+    sort(&mut out);
+    Ok(out)
+}
+
+/// The files of a report: `summary.md` and the plots (file name, SVG).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    /// `summary.md`.
+    pub summary: String,
+    /// `plots/<name>.svg`.
+    pub plots: Vec<(String, String)>,
+}
+
+/// Writes `runs.jsonl`, `summary.md` and `plots/*.svg` into `dir` (created if missing).
+///
+/// # Errors
+/// [`ScenarioError::Io`] naming the file.
+pub fn write(dir: &Path, results: &[RunResult]) -> Result<Report> {
+    let mut results = results.to_vec();
+    sort(&mut results);
+    let plots_dir = dir.join("plots");
+    std::fs::create_dir_all(&plots_dir).map_err(|e| ScenarioError::io(&plots_dir, e))?;
+    let jsonl = dir.join("runs.jsonl");
+    std::fs::write(&jsonl, to_jsonl(&results)?).map_err(|e| ScenarioError::io(&jsonl, e))?;
+    let report = build(&results);
+    let summary = dir.join("summary.md");
+    std::fs::write(&summary, &report.summary).map_err(|e| ScenarioError::io(&summary, e))?;
+    for (name, svg) in &report.plots {
+        let p = plots_dir.join(name);
+        std::fs::write(&p, svg).map_err(|e| ScenarioError::io(&p, e))?;
+    }
+    Ok(report)
+}
+
+// ---------------------------------------------------------------------------------------
+// Summary tables.
+
+fn fmt(v: Option<f64>, digits: usize) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:.digits$}"),
+        _ => "-".into(),
+    }
+}
+
+fn mean(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let (mut s, mut n) = (0.0, 0u32);
+    for v in values.into_iter().filter(|v| v.is_finite()) {
+        s += v;
+        n += 1;
+    }
+    (n > 0).then(|| s / f64::from(n))
+}
+
+fn max(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
+}
+
+fn pct(k: usize, n: usize) -> String {
+    if n == 0 {
+        "-".into()
+    } else {
+        format!("{k}/{n} ({:.0} %)", 100.0 * k as f64 / n as f64)
+    }
+}
+
+fn axis(a: ErrorAxis) -> &'static str {
+    match a {
+        ErrorAxis::Lateral => "lateral",
+        ErrorAxis::Depth => "depth",
+    }
+}
+
+fn setting(s: Setting) -> &'static str {
+    match s {
+        Setting::Scaled => "scaled",
+        Setting::Paper => "paper (5.1.1)",
+        Setting::PaperLambda => "paper lambda",
+    }
+}
+
+/// The fields that describe a grid point, as `(name, value)` in a fixed order.
+fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
+    vec![
+        ("method", s.method.label().to_owned()),
+        ("setting", setting(s.setting).to_owned()),
+        ("workpiece", u8::from(s.workpiece).to_string()),
+        (
+            "error",
+            format!("{:+} mm {}", s.initial_error_mm, axis(s.error_axis)),
+        ),
+        (
+            "A, f",
+            format!("{} mm, {} Hz", s.amplitude_mm, s.frequency_hz),
+        ),
+        ("MAC, ITC", format!("{}, {}", on(s.mac), on(s.itc))),
+        ("weighting", format!("{:?}", s.weighting).to_lowercase()),
+        ("sampler", format!("{:?}", s.sampler).to_lowercase()),
+        (
+            "camera",
+            format!(
+                "{} mm, {:.0} % lost, standoff {} mm",
+                s.vision_noise_mm,
+                100.0 * s.vision_dropout,
+                s.standoff_mm
+            ),
+        ),
+        (
+            "F/T",
+            format!("{} N noise, {} N bias", s.ft_noise_n, s.ft_bias_n),
+        ),
+    ]
+}
+
+fn on(b: bool) -> &'static str {
+    if b { "on" } else { "off" }
+}
+
+/// Runs grouped by grid point (scenario and condition), in canonical order.
+fn groups<'a>(runs: &[&'a RunResult]) -> Vec<(String, Vec<&'a RunResult>)> {
+    // Only the fields that vary within these runs are shown.
+    let all: Vec<Vec<(&str, String)>> = runs.iter().map(|r| condition(&r.spec)).collect();
+    let varying: Vec<bool> = (0..all.first().map_or(0, Vec::len))
+        .map(|i| all.iter().any(|c| c[i].1 != all[0][i].1))
+        .collect();
+    let mut out: Vec<(String, Vec<&RunResult>)> = Vec::new();
+    for (r, c) in runs.iter().zip(&all) {
+        let mut label: Vec<String> = c
+            .iter()
+            .zip(&varying)
+            .filter(|(_, v)| **v)
+            .map(|((k, v), _)| format!("{k}: {v}"))
+            .collect();
+        if label.is_empty() {
+            label.push(r.spec.scenario.clone());
+        }
+        let label = format!("`{}` {}", r.spec.scenario, label.join("; "));
+        match out.iter_mut().find(|(l, _)| *l == label) {
+            Some((_, v)) => v.push(r),
+            None => out.push((label, vec![r])),
+        }
+    }
+    out
+}
+
+fn table(md: &mut String, runs: &[&RunResult]) {
+    md.push_str(
+        "| condition | runs | success | false Finish | time to Finish (mean, s) | final target error (median / max, mm) | peak force (max, N) | mean contact force (N) | collisions (mean / max) | tracking error (max, mm) | explorations (mean) | failed |\n",
+    );
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (label, g) in groups(runs) {
+        let n = g.len();
+        let _ = writeln!(
+            md,
+            "| {label} | {n} | {} | {} | {} | {} / {} | {} | {} | {} / {} | {} | {} | {} |",
+            pct(g.iter().filter(|r| r.success).count(), n),
+            g.iter().filter(|r| r.false_finish).count(),
+            fmt(mean(g.iter().filter_map(|r| r.time_to_finish_s)), 2),
+            fmt(median(g.iter().map(|r| r.final_target_error_mm)), 3),
+            fmt(max(g.iter().map(|r| r.final_target_error_mm)), 3),
+            fmt(max(g.iter().map(|r| r.peak_force_n)), 2),
+            fmt(mean(g.iter().filter_map(|r| r.mean_contact_force_n)), 2),
+            fmt(mean(g.iter().map(|r| f64::from(r.collisions))), 1),
+            g.iter().map(|r| r.collisions).max().unwrap_or(0),
+            fmt(max(g.iter().map(|r| r.tracking_max_mm)), 4),
+            fmt(mean(g.iter().map(|r| r.explorations.len() as f64)), 1),
+            g.iter()
+                .filter(|r| matches!(r.status, RunStatus::Failed(_)))
+                .count(),
+        );
+    }
+    md.push('\n');
+}
+
+fn confusion_of(runs: &[&RunResult]) -> Confusion {
+    runs.iter()
+        .fold(Confusion::default(), |c, r| c.merged(r.confusion))
+}
+
+fn confusion_md(md: &mut String, c: &Confusion, paper: &str) {
+    let rows = c.rows();
+    let _ = writeln!(
+        md,
+        "Decisions against the plant's ground truth at the moment of deciding ({} decisions, \
+         {:.1} % agree; the paper: {paper}):\n",
+        c.total(),
+        100.0 * c.accuracy()
+    );
+    md.push_str("| decided \\ truth | finished | unfinished |\n|---|---|---|\n");
+    let _ = writeln!(md, "| Finish | {} | {} |", rows[0][0], rows[0][1]);
+    let _ = writeln!(md, "| Unfinish | {} | {} |\n", rows[1][0], rows[1][1]);
+}
+
+/// A bound of the paper checked on our runs.
+struct Check {
+    what: String,
+    paper: String,
+    ours: String,
+    pass: Option<bool>,
+}
+
+fn checks_md(md: &mut String, checks: &[Check]) {
+    if checks.is_empty() {
+        return;
+    }
+    md.push_str("| paper's claim | paper | ours | |\n|---|---|---|---|\n");
+    for c in checks {
+        let verdict = match c.pass {
+            Some(true) => "pass",
+            Some(false) => "**not reached**",
+            None => "no runs",
+        };
+        let _ = writeln!(md, "| {} | {} | {} | {verdict} |", c.what, c.paper, c.ours);
+    }
+    md.push('\n');
+}
+
+fn of_study(results: &[RunResult], study: Study) -> Vec<&RunResult> {
+    results.iter().filter(|r| r.spec.study == study).collect()
+}
+
+fn msp_imp<'a>(runs: &[&'a RunResult]) -> Vec<&'a RunResult> {
+    runs.iter()
+        .copied()
+        .filter(|r| r.spec.method == Method::MspImpedance)
+        .collect()
+}
+
+fn bound(
+    what: &str,
+    paper: &str,
+    runs: &[&RunResult],
+    value: impl Fn(&RunResult) -> f64,
+    limit: f64,
+    unit: &str,
+) -> Check {
+    let worst = max(runs.iter().map(|r| value(r)));
+    let within = runs.iter().filter(|r| value(r) < limit).count();
+    Check {
+        what: what.into(),
+        paper: paper.into(),
+        ours: match worst {
+            Some(w) => format!("worst {w:.3} {unit}; {} within", pct(within, runs.len())),
+            None => "-".into(),
+        },
+        pass: worst.map(|w| w < limit),
+    }
+}
+
+/// Builds the summary and the plots (the runs in canonical order).
+pub fn build(results: &[RunResult]) -> Report {
+    let mut md = String::new();
+    md.push_str("# MSP scenario report\n\n");
+    let failed = results
+        .iter()
+        .filter(|r| matches!(r.status, RunStatus::Failed(_)))
+        .count();
+    let _ = writeln!(
+        md,
+        "{} runs; {} failed to run. Every run is seeded: `runs.jsonl` holds each run's full \
+         spec, so any line can be re-run. Success: Finish decided while the plant's ground \
+         truth said finished (seated, preload held for the dwell), within the run's duration, \
+         with the contact force below F_max = 10 N.\n",
+        results.len(),
+        failed
+    );
+    headline(&mut md, results);
+    for study in Study::ALL {
+        let runs = of_study(results, study);
+        if runs.is_empty() {
+            continue;
+        }
+        let _ = writeln!(md, "## {}\n", study.title());
+        match study {
+            Study::Simulation => simulation(&mut md, &runs),
+            Study::Dynamic => dynamic(&mut md, &runs),
+            Study::Comparison => comparison(&mut md, &runs),
+            Study::Ablation => ablation(&mut md, &runs),
+            Study::Stress => {}
+        }
+        table(&mut md, &runs);
+    }
+    let failures: Vec<&RunResult> = results
+        .iter()
+        .filter(|r| matches!(r.status, RunStatus::Failed(_)))
+        .collect();
+    if !failures.is_empty() {
+        md.push_str("## Runs that failed\n\n");
+        for r in failures {
+            if let RunStatus::Failed(m) = &r.status {
+                let _ = writeln!(
+                    md,
+                    "- `{}` #{} (seed {}): {m}",
+                    r.spec.scenario, r.spec.index, r.spec.seed
+                );
+            }
+        }
+        md.push('\n');
+    }
+    Report {
+        summary: md,
+        plots: plots(results),
+    }
+}
+
+/// The headline table: one row per study.
+pub fn headline(md: &mut String, results: &[RunResult]) {
+    md.push_str("| study | runs | success | false Finish | time to Finish (median, s) | final target error (median, mm) | peak force, MSP + impedance (max, N) |\n|---|---|---|---|---|---|---|\n");
+    for study in Study::ALL {
+        let runs = of_study(results, study);
+        if runs.is_empty() {
+            continue;
+        }
+        let imp = msp_imp(&runs);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            study.title(),
+            runs.len(),
+            pct(runs.iter().filter(|r| r.success).count(), runs.len()),
+            runs.iter().filter(|r| r.false_finish).count(),
+            fmt(median(runs.iter().filter_map(|r| r.time_to_finish_s)), 2),
+            fmt(median(runs.iter().map(|r| r.final_target_error_mm)), 3),
+            fmt(max(imp.iter().map(|r| r.peak_force_n)), 2),
+        );
+    }
+    md.push('\n');
+}
+
+fn simulation(md: &mut String, runs: &[&RunResult]) {
+    let scaled: Vec<&RunResult> = runs
+        .iter()
+        .copied()
+        .filter(|r| r.spec.setting != Setting::Paper)
+        .collect();
+    let paper: Vec<&RunResult> = runs
+        .iter()
+        .copied()
+        .filter(|r| r.spec.setting == Setting::Paper)
+        .collect();
+    let mut checks = vec![
+        bound(
+            "target error after exploration, every initial error (scaled and paper-lambda settings)",
+            "< 1 mm (Fig. 9)",
+            &scaled,
+            |r| r.final_target_error_mm,
+            1.0,
+            "mm",
+        ),
+        bound(
+            "peak contact force, MSP + impedance",
+            "< 10 N (Fig. 13)",
+            &msp_imp(&scaled),
+            |r| r.peak_force_n,
+            10.0,
+            "N",
+        ),
+        bound(
+            "tracking error",
+            "< 0.5 mm (Fig. 14)",
+            &scaled,
+            |r| r.tracking_max_mm,
+            0.5,
+            "mm",
+        ),
+        bound(
+            "command jumps",
+            "< 1 mm (Fig. 14)",
+            &scaled,
+            |r| r.command_max_jump_mm,
+            1.0,
+            "mm",
+        ),
+    ];
+    if !paper.is_empty() {
+        checks.push(bound(
+            "target error, the paper's own 5.1.1 values",
+            "< 1 mm",
+            &paper,
+            |r| r.final_target_error_mm,
+            1.0,
+            "mm",
+        ));
+        checks.push(bound(
+            "peak contact force, the paper's own 5.1.1 values",
+            "< 10 N",
+            &paper,
+            |r| r.peak_force_n,
+            10.0,
+            "N",
+        ));
+    }
+    checks_md(md, &checks);
+    if !paper.is_empty() {
+        md.push_str(
+            "With the printed `M_d = 1e-7` the model (61) passes every change of the measured \
+             force straight into the command's acceleration, which the sliding mode feeds \
+             forward; at the 1 us step the tool chatters in contact. The rows at the paper's \
+             own values are shown as measured (see docs/equations.md).\n\n",
+        );
+    }
+    confusion_md(
+        md,
+        &confusion_of(runs),
+        "86 decisions, 6 Finish and 80 Unfinish, Fig. 12",
+    );
+}
+
+fn dynamic(md: &mut String, runs: &[&RunResult]) {
+    let checks = vec![
+        {
+            let means: Vec<f64> = runs.iter().filter_map(|r| r.mean_contact_force_n).collect();
+            let lo = means.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = means.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            Check {
+                what: "mean contact force per insertion".into(),
+                paper: "5-10 N (Fig. 19)".into(),
+                ours: if means.is_empty() {
+                    "-".into()
+                } else {
+                    format!("{lo:.2} to {hi:.2} N")
+                },
+                pass: (!means.is_empty()).then_some(lo >= 5.0 && hi <= 10.0),
+            }
+        },
+        bound(
+            "collisions per insertion",
+            "<= 15 (Fig. 19)",
+            runs,
+            |r| f64::from(r.collisions),
+            15.5,
+            "",
+        ),
+        bound(
+            "peak contact force",
+            "< 10 N",
+            runs,
+            |r| r.peak_force_n,
+            10.0,
+            "N",
+        ),
+    ];
+    checks_md(md, &checks);
+    confusion_md(
+        md,
+        &confusion_of(runs),
+        "55 decisions per workpiece, Fig. 18",
+    );
+}
+
+fn comparison(md: &mut String, runs: &[&RunResult]) {
+    let by = |m: Method| -> Vec<&RunResult> {
+        runs.iter()
+            .copied()
+            .filter(|r| r.spec.method == m)
+            .collect()
+    };
+    let peak = |m: Method| median(by(m).iter().map(|r| r.peak_force_n));
+    let cols = |m: Method| mean(by(m).iter().map(|r| f64::from(r.collisions)));
+    let (pi, pr, pv, ps) = (
+        peak(Method::MspImpedance),
+        peak(Method::MspRigid),
+        peak(Method::VariableImpedance),
+        peak(Method::Spiral),
+    );
+    let lowest = match (pi, pr, pv, ps) {
+        (Some(i), Some(r), Some(v), Some(s)) => Some(i < r && i < v && i < s),
+        _ => None,
+    };
+    let rigid_highest_msp = match (pi, pr) {
+        (Some(i), Some(r)) => Some(r > i),
+        _ => None,
+    };
+    let fewer = match (cols(Method::MspImpedance), cols(Method::VariableImpedance)) {
+        (Some(i), Some(v)) => Some(i <= v),
+        _ => None,
+    };
+    md.push_str("Median peak contact force and mean collisions per method:\n\n| method | median peak force (N) | mean collisions | success | ground truth seated |\n|---|---|---|---|---|\n");
+    for m in Method::ALL {
+        let g = by(m);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} |",
+            m.label(),
+            fmt(peak(m), 2),
+            fmt(cols(m), 1),
+            pct(g.iter().filter(|r| r.success).count(), g.len()),
+            pct(
+                g.iter().filter(|r| r.seated_at_s.is_some()).count(),
+                g.len()
+            ),
+        );
+    }
+    md.push('\n');
+    checks_md(
+        md,
+        &[
+            Check {
+                what: "MSP + impedance has the lowest contact force".into(),
+                paper: "blue lowest (Fig. 20)".into(),
+                ours: format!(
+                    "{} vs {} / {} / {} N",
+                    fmt(pi, 2),
+                    fmt(pr, 2),
+                    fmt(pv, 2),
+                    fmt(ps, 2)
+                ),
+                pass: lowest,
+            },
+            Check {
+                what: "MSP without impedance pushes harder than with it".into(),
+                paper: "orange highest (Fig. 20)".into(),
+                ours: format!("{} vs {} N", fmt(pr, 2), fmt(pi, 2)),
+                pass: rigid_highest_msp,
+            },
+            Check {
+                what: "MSP + impedance collides no more often than variable impedance".into(),
+                paper: "green has multiple peaks (Fig. 20)".into(),
+                ours: format!(
+                    "{} vs {}",
+                    fmt(cols(Method::MspImpedance), 1),
+                    fmt(cols(Method::VariableImpedance), 1)
+                ),
+                pass: fewer,
+            },
+        ],
+    );
+}
+
+fn ablation(md: &mut String, runs: &[&RunResult]) {
+    let full: Vec<&RunResult> = runs
+        .iter()
+        .copied()
+        .filter(|r| r.spec.scenario.contains("corrections") && r.spec.mac && r.spec.itc)
+        .collect();
+    let none: Vec<&RunResult> = runs
+        .iter()
+        .copied()
+        .filter(|r| r.spec.scenario.contains("corrections") && !r.spec.mac && !r.spec.itc)
+        .collect();
+    let e = |g: &[&RunResult]| median(g.iter().map(|r| r.final_target_error_mm));
+    let s = |g: &[&RunResult]| median(g.iter().filter_map(|r| r.angle_error_deg));
+    checks_md(
+        md,
+        &[
+            Check {
+                what: "MAC and ITC improve the target estimate".into(),
+                paper: "both improve accuracy (5.1.2)".into(),
+                ours: format!(
+                    "median final error {} mm with both, {} mm without",
+                    fmt(e(&full), 3),
+                    fmt(e(&none), 3)
+                ),
+                pass: match (e(&full), e(&none)) {
+                    (Some(a), Some(b)) => Some(a <= b),
+                    _ => None,
+                },
+            },
+            Check {
+                what: "MAC improves the shape (wall angle)".into(),
+                paper: "Fig. 10".into(),
+                ours: format!(
+                    "median angle error {} deg with both, {} deg without",
+                    fmt(s(&full), 2),
+                    fmt(s(&none), 2)
+                ),
+                pass: match (s(&full), s(&none)) {
+                    (Some(a), Some(b)) => Some(a <= b),
+                    _ => None,
+                },
+            },
+        ],
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Plots.
+
+fn first_replicas<'a>(
+    results: &'a [RunResult],
+    keep: impl Fn(&RunSpec) -> bool + 'a,
+) -> impl Iterator<Item = &'a RunResult> + 'a {
+    results
+        .iter()
+        .filter(move |r| r.spec.replica == 0 && keep(&r.spec))
+}
+
+fn error_label(s: &RunSpec) -> String {
+    format!("{:+} mm", s.initial_error_mm)
+}
+
+fn plots(results: &[RunResult]) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let sim = |s: &RunSpec| s.study == Study::Simulation && s.setting == Setting::Scaled;
+    // Fig. 9: target error against exploration number, per initial error and axis.
+    for (file, a) in [
+        ("fig09a_target_error_lateral.svg", ErrorAxis::Lateral),
+        ("fig09b_target_error_depth.svg", ErrorAxis::Depth),
+    ] {
+        let mut chart = LineChart::new(
+            format!(
+                "Target error after each exploration ({} initial error)",
+                axis(a)
+            ),
+            "exploration",
+            "|X_e - B| (mm)",
+        )
+        .reference(1.0, "1 mm (paper)");
+        for r in first_replicas(results, move |s| sim(s) && s.error_axis == a) {
+            let mut points = vec![(0.0, r.spec.initial_error_mm.abs())];
+            points.extend(
+                r.explorations
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| ((i + 1) as f64, p.target_error_mm)),
+            );
+            chart = chart.series(Series {
+                name: error_label(&r.spec),
+                points,
+                mark: Mark::LinePoints,
+            });
+        }
+        out.push((file.to_owned(), chart.to_svg()));
+    }
+    // Fig. 10: the shape before and after the corrections (the 10 mm lateral run).
+    if let Some(r) = first_replicas(results, move |s| {
+        sim(s) && s.error_axis == ErrorAxis::Lateral && s.initial_error_mm == 10.0
+    })
+    .next()
+    {
+        for (file, title, unit, raw, corrected) in [
+            (
+                "fig10a_mac_angle.svg",
+                "Wall-angle error: estimate and after MAC/ITC (10 mm lateral)",
+                "angle error (deg)",
+                (|p: &crate::runner::ExplorationPoint| p.raw_angle_error_deg)
+                    as fn(&crate::runner::ExplorationPoint) -> Option<f64>,
+                (|p: &crate::runner::ExplorationPoint| p.angle_error_deg)
+                    as fn(&crate::runner::ExplorationPoint) -> Option<f64>,
+            ),
+            (
+                "fig10b_mac_depth.svg",
+                "Wall-depth error: estimate and after MAC/ITC (10 mm lateral)",
+                "depth error (mm)",
+                |p| p.raw_depth_error_mm,
+                |p| p.depth_error_mm,
+            ),
+        ] {
+            let pts = |f: fn(&crate::runner::ExplorationPoint) -> Option<f64>| {
+                r.explorations
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| ((i + 1) as f64, f(p).unwrap_or(f64::NAN)))
+                    .collect()
+            };
+            let chart = LineChart::new(title, "exploration", unit)
+                .series(Series {
+                    name: "estimate (13)".into(),
+                    points: pts(raw),
+                    mark: Mark::LinePoints,
+                })
+                .series(Series {
+                    name: "corrected (44)".into(),
+                    points: pts(corrected),
+                    mark: Mark::LinePoints,
+                });
+            out.push((file.to_owned(), chart.to_svg()));
+        }
+    }
+    // Fig. 11 (as an ablation): final target error with and without the corrections.
+    let abl: Vec<&RunResult> = results
+        .iter()
+        .filter(|r| r.spec.study == Study::Ablation && r.spec.scenario.contains("corrections"))
+        .collect();
+    if !abl.is_empty() {
+        let variants = [(true, true), (true, false), (false, true), (false, false)];
+        let categories: Vec<String> = variants
+            .iter()
+            .map(|(m, i)| format!("MAC {}, ITC {}", on(*m), on(*i)))
+            .collect();
+        let groups = [ErrorAxis::Lateral, ErrorAxis::Depth]
+            .iter()
+            .map(|&a| BarGroup {
+                name: format!("10 mm {}", axis(a)),
+                values: variants
+                    .iter()
+                    .map(|&(m, i)| {
+                        median(
+                            abl.iter()
+                                .filter(|r| {
+                                    r.spec.mac == m && r.spec.itc == i && r.spec.error_axis == a
+                                })
+                                .map(|r| r.final_target_error_mm),
+                        )
+                        .unwrap_or(f64::NAN)
+                    })
+                    .collect(),
+                errors: None,
+            })
+            .collect();
+        let chart = BarChart {
+            title: "Median final target error, corrections on and off".into(),
+            y_label: "|X_e - B| (mm)".into(),
+            x_label: String::new(),
+            categories,
+            groups,
+            references: vec![crate::plot::Reference {
+                value: 1.0,
+                label: "1 mm".into(),
+            }],
+        };
+        out.push(("fig11_corrections.svg".to_owned(), chart.to_svg()));
+    }
+    // Figs. 12 and 18: confusion matrices.
+    for (file, study, title) in [
+        (
+            "fig12_confusion_simulation.svg",
+            Study::Simulation,
+            "Decisions, simulation study",
+        ),
+        (
+            "fig18_confusion_dynamic.svg",
+            Study::Dynamic,
+            "Decisions, moving platform",
+        ),
+    ] {
+        let c = confusion_of(&of_study(results, study));
+        if c.total() == 0 {
+            continue;
+        }
+        let rows = c.rows();
+        let m = Matrix {
+            title: title.into(),
+            row_label: "decided".into(),
+            col_label: "ground truth".into(),
+            rows: vec!["Finish".into(), "Unfinish".into()],
+            cols: vec!["finished".into(), "unfinished".into()],
+            cells: rows
+                .iter()
+                .map(|r| r.iter().map(|&v| f64::from(v)).collect())
+                .collect(),
+        };
+        out.push((file.to_owned(), m.to_svg()));
+    }
+    // Figs. 13 and 14: contact force and tracking error over time (lateral errors).
+    for (file, title, unit, reference, pick) in [
+        (
+            "fig13_contact_force.svg",
+            "Contact force (lateral initial errors)",
+            "|F_e| (N)",
+            (10.0, "F_max = 10 N"),
+            (|t: &crate::runner::RunTrace| &t.force_n) as fn(&crate::runner::RunTrace) -> &Vec<f64>,
+        ),
+        (
+            "fig14_tracking_error.svg",
+            "Tracking error |X_c - X| (lateral initial errors)",
+            "tracking error (mm)",
+            (0.5, "0.5 mm (paper)"),
+            |t| &t.tracking_mm,
+        ),
+    ] {
+        let mut chart = LineChart::new(title, "t (s)", unit).reference(reference.0, reference.1);
+        if file.starts_with("fig13") {
+            chart = chart.reference(5.0, "preload 5 N");
+        }
+        for r in first_replicas(results, move |s| {
+            sim(s) && s.error_axis == ErrorAxis::Lateral
+        }) {
+            if let Some(t) = &r.trace {
+                chart = chart.series(Series {
+                    name: error_label(&r.spec),
+                    points: t.t_s.iter().copied().zip(pick(t).iter().copied()).collect(),
+                    mark: Mark::Line,
+                });
+            }
+        }
+        out.push((file.to_owned(), chart.to_svg()));
+    }
+    // Fig. 19: force per collision per condition, workpieces 1 and 2.
+    let dynamic = of_study(results, Study::Dynamic);
+    if !dynamic.is_empty() {
+        let mut cells: Vec<(f64, f64)> = dynamic
+            .iter()
+            .map(|r| (r.spec.amplitude_mm, r.spec.frequency_hz))
+            .collect();
+        cells.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        cells.dedup();
+        let categories = cells
+            .iter()
+            .map(|(a, f)| format!("{a} mm {f} Hz"))
+            .collect();
+        let per = |wp: u8, pick: &dyn Fn(&RunResult) -> Vec<f64>| -> Vec<f64> {
+            cells
+                .iter()
+                .map(|&(a, f)| {
+                    let v: Vec<f64> = dynamic
+                        .iter()
+                        .filter(|r| {
+                            u8::from(r.spec.workpiece) == wp
+                                && r.spec.amplitude_mm == a
+                                && r.spec.frequency_hz == f
+                        })
+                        .flat_map(|r| pick(r))
+                        .collect();
+                    mean(v).unwrap_or(f64::NAN)
+                })
+                .collect()
+        };
+        let groups = |pick: &dyn Fn(&RunResult) -> Vec<f64>| -> Vec<BarGroup> {
+            [1u8, 2]
+                .iter()
+                .map(|&wp| BarGroup {
+                    name: format!("workpiece {wp}"),
+                    values: per(wp, pick),
+                    errors: None,
+                })
+                .collect()
+        };
+        out.push((
+            "fig19a_force_per_collision.svg".to_owned(),
+            BarChart {
+                title: "Mean peak force per collision, per platform condition".into(),
+                y_label: "force (N)".into(),
+                x_label: String::new(),
+                categories: cells
+                    .iter()
+                    .map(|(a, f)| format!("{a} mm {f} Hz"))
+                    .collect(),
+                groups: groups(&|r| r.collision_peaks_n.clone()),
+                references: vec![crate::plot::Reference {
+                    value: 10.0,
+                    label: "10 N".into(),
+                }],
+            }
+            .to_svg(),
+        ));
+        out.push((
+            "fig19b_collisions.svg".to_owned(),
+            BarChart {
+                title: "Collisions per insertion, per platform condition".into(),
+                y_label: "collisions (> 2 N)".into(),
+                x_label: String::new(),
+                categories,
+                groups: groups(&|r| vec![f64::from(r.collisions)]),
+                references: vec![crate::plot::Reference {
+                    value: 15.0,
+                    label: "15 (paper)".into(),
+                }],
+            }
+            .to_svg(),
+        ));
+    }
+    // Fig. 20: the methods under the same dynamic effect.
+    let cmp = of_study(results, Study::Comparison);
+    if let Some(a0) = cmp.iter().map(|r| r.spec.amplitude_mm).reduce(f64::min) {
+        let mut chart = LineChart::new(
+            format!("Contact force per method (A = {a0} mm, f = 1 Hz)"),
+            "t (s)",
+            "|F_e| (N)",
+        )
+        .reference(10.0, "F_max");
+        for m in Method::ALL {
+            if let Some(t) = cmp
+                .iter()
+                .find(|r| r.spec.method == m && r.spec.replica == 0 && r.spec.amplitude_mm == a0)
+                .and_then(|r| r.trace.as_ref())
+            {
+                chart = chart.series(Series {
+                    name: m.label().into(),
+                    points: t
+                        .t_s
+                        .iter()
+                        .copied()
+                        .zip(t.force_n.iter().copied())
+                        .collect(),
+                    mark: Mark::Line,
+                });
+            }
+        }
+        out.push(("fig20a_methods_force.svg".to_owned(), chart.to_svg()));
+        let mut amps: Vec<f64> = cmp.iter().map(|r| r.spec.amplitude_mm).collect();
+        amps.sort_by(f64::total_cmp);
+        amps.dedup();
+        let groups = Method::ALL
+            .iter()
+            .map(|&m| BarGroup {
+                name: m.label().into(),
+                values: amps
+                    .iter()
+                    .map(|&a| {
+                        median(
+                            cmp.iter()
+                                .filter(|r| r.spec.method == m && r.spec.amplitude_mm == a)
+                                .map(|r| r.peak_force_n),
+                        )
+                        .unwrap_or(f64::NAN)
+                    })
+                    .collect(),
+                errors: None,
+            })
+            .collect();
+        out.push((
+            "fig20b_methods_peak_force.svg".to_owned(),
+            BarChart {
+                title: "Median peak contact force per method and platform amplitude".into(),
+                y_label: "peak force (N)".into(),
+                x_label: String::new(),
+                categories: amps.iter().map(|a| format!("A = {a} mm")).collect(),
+                groups,
+                references: vec![crate::plot::Reference {
+                    value: 10.0,
+                    label: "F_max".into(),
+                }],
+            }
+            .to_svg(),
+        ));
+    }
+    out
+}
