@@ -86,6 +86,39 @@ mod tests {
     use super::*;
 
     #[test]
+    fn every_setting_is_inside_the_stable_region_of_the_contact_loop() {
+        // The force loop of (61) closed around the contact spring with the force one control
+        // period late: its spectral radius must stay below 1 at the setting's period (close
+        // to 1 is expected: the slow pole decays by exp(-dt / tau) per step), also at 4x the
+        // stiffness (two walls of a wedge stiffening the seat).
+        for s in [Setting::Scaled, Setting::Paper, Setting::PaperLambda] {
+            let c = ControlSetting::of(s);
+            for k in [c.contact_stiffness_n_m, 4.0 * c.contact_stiffness_n_m] {
+                let rho = msp_control::pliability::contact_loop_spectral_radius(
+                    c.impedance.m_d[0],
+                    c.impedance.b_d[0],
+                    c.impedance.k_d[0],
+                    k,
+                    c.dt_s,
+                )
+                .unwrap();
+                assert!(rho < 1.0, "{s:?} at k = {k}: spectral radius {rho}");
+            }
+        }
+        // And the same check fails where it should: a period past the critical 0.1 ms.
+        let c = ControlSetting::of(Setting::Paper);
+        let rho = msp_control::pliability::contact_loop_spectral_radius(
+            c.impedance.m_d[0],
+            c.impedance.b_d[0],
+            c.impedance.k_d[0],
+            c.contact_stiffness_n_m,
+            300.0 * c.dt_s,
+        )
+        .unwrap();
+        assert!(rho > 1.0, "unstable at 0.3 ms on 1e5 N/m: {rho}");
+    }
+
+    #[test]
     fn the_inner_loop_is_faster_than_the_force_loop_and_resolved_by_the_step() {
         for s in [Setting::Scaled, Setting::Paper, Setting::PaperLambda] {
             let c = ControlSetting::of(s);
@@ -99,6 +132,7 @@ mod tests {
             assert!(c.f_desired_n > 5.0 && c.f_desired_n < 10.0);
         }
         let p = ControlSetting::of(Setting::Paper);
+        assert_eq!(ControlSetting::of(Setting::PaperLambda).lambda, 50_000.0);
         assert_eq!(p.lambda, 50_000.0, "the paper's own lambda (67)");
         assert_eq!(p.impedance, ImpedanceParams::simulation());
     }
