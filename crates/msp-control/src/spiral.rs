@@ -3,7 +3,8 @@
 //!
 //! In the planar cross-section the spiral `r = pitch theta / (2 pi)` is seen through its
 //! lateral projection `r sin(theta)`, a sweep of growing amplitude. The phases:
-//! 1. **Approach**: the target advances along the insertion axis at `approach_speed` until the
+//! 1. **Approach**: the target advances along the insertion axis at `approach_speed`, on the
+//!    lateral line of the initial target (the estimate of the hole it is given), until the
 //!    measured force exceeds `contact_force_n` (the surface is found at the end's depth).
 //! 2. **Search**: the target sweeps laterally about the contact point while pushing with the
 //!    desired force, until the end has advanced `hole_drop` past the surface depth (the hole is
@@ -119,7 +120,8 @@ pub struct SpiralSearch<R, const N: usize> {
 }
 
 impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
-    /// A spiral search driving `inner` (whose compliance pushes with the task's desired force).
+    /// A spiral search driving `inner` (whose compliance pushes with the task's desired force)
+    /// from the lateral position of `inner`'s target (the estimate of the hole).
     ///
     /// # Errors
     /// When a parameter is out of range.
@@ -150,7 +152,12 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
 
     fn plan(&mut self, frame: &SensorFrame<N, 2>) -> SVector<f64, 2> {
         let p = &self.params;
-        let (t_start, x_start) = *self.start.get_or_insert((frame.t, frame.x_end));
+        // The approach runs along the insertion axis from the end's depth, on the lateral
+        // line of the target `inner` was built with (the initial estimate of the hole).
+        let lateral = self.inner.target()[1];
+        let (t_start, x_start) = *self
+            .start
+            .get_or_insert((frame.t, SVector::<f64, 2>::new(frame.x_end[0], lateral)));
         let force = frame.f_e.norm();
         match self.phase {
             SpiralPhase::Approach => {

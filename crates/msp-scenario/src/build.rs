@@ -88,6 +88,9 @@ pub fn msp_config(spec: &RunSpec) -> MspConfig {
     let peak_speed = core::f64::consts::TAU * spec.frequency_hz * spec.amplitude_mm * 1e-3;
     let walk = peak_speed * config.exploration.settle_s;
     config.estimator.random_walk_std_m = [walk.max(config.estimator.random_walk_std_m[0]); 6];
+    // Seated in a moving hole the end moves with the platform: "at rest" means no faster
+    // than the platform's peak speed (with a margin), as told to the controller.
+    config.exploration.still_speed = config.exploration.still_speed.max(1.5 * peak_speed);
     config.estimator.position.contact_offset_m = 0.0;
     config.estimator.position.contact_compliance_m_per_n = 1.0 / s.contact_stiffness_n_m;
     config.estimator.vision.sigma_v_m = (spec.vision_noise_mm * 1e-3).max(1e-4);
@@ -190,6 +193,8 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
         message: format!("{what}: {e}"),
     };
     let s = ControlSetting::of(spec.setting);
+    let tuned = spec.tuned();
+    let max_speed = tuned.approach_speed_mm_s * 1e-3;
     let task = task(&s)?;
     let world = planar_world(&world_config(spec), spec.standoff_mm * 1e-3)
         .map_err(|e| fail("world", &e))?;
@@ -200,7 +205,7 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
         .map_err(|e| fail("sliding mode", &e))?;
     let impedance = || {
         PliabilityModel::new(s.impedance, s.reference_omega, s.dt_s, x0)
-            .and_then(|m| m.with_max_speed(s.max_speed_m_s))
+            .and_then(|m| m.with_max_speed(max_speed))
     };
     let f_desired = Vector2::new(-s.f_desired_n, 0.0);
     let cartesian = |compliance: Compliance<2>, target: Vector2<f64>, f_d: Vector2<f64>| {
@@ -219,7 +224,7 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
             } else {
                 Compliance::Rigid(
                     ReferenceFilter::new(s.reference_omega, s.dt_s, x0)
-                        .and_then(|f| f.with_max_speed(s.max_speed_m_s))
+                        .and_then(|f| f.with_max_speed(max_speed))
                         .map_err(|e| fail("reference filter", &e))?,
                 )
             };
@@ -238,12 +243,15 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
         Method::VariableImpedance => {
             let model = VariableImpedance::new(
                 s.impedance,
-                VariableImpedanceParams::default(),
+                VariableImpedanceParams {
+                    adaptation_rate_per_s: tuned.vi_rate_per_s,
+                    ..VariableImpedanceParams::default()
+                },
                 s.reference_omega,
                 s.dt_s,
                 x0,
             )
-            .and_then(|m| m.with_max_speed(s.max_speed_m_s))
+            .and_then(|m| m.with_max_speed(max_speed))
             .map_err(|e| fail("variable impedance", &e))?;
             // Towards the initial estimate of the target: no perception updates it.
             let target = Vector2::new(initial.mean()[2], initial.mean()[3]);
@@ -253,9 +261,16 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
         }
         Method::Spiral => {
             let model = impedance().map_err(|e| fail("impedance", &e))?;
-            let inner = cartesian(Compliance::Impedance(model), x0, f_desired)
+            // The search starts on the lateral line of the initial estimate of the hole.
+            let start = Vector2::new(x0[0], initial.mean()[3]);
+            let inner = cartesian(Compliance::Impedance(model), start, f_desired)
                 .map_err(|e| fail("controller", &e))?;
-            let c = SpiralSearch::new(inner, SpiralParams::default(), task)
+            let params = SpiralParams {
+                pitch: tuned.spiral_pitch_mm * 1e-3,
+                approach_speed: max_speed,
+                ..SpiralParams::default()
+            };
+            let c = SpiralSearch::new(inner, params, task)
                 .map_err(|e| fail("spiral", &e))?;
             AnyController::Spiral(Box::new(c))
         }

@@ -22,7 +22,9 @@
 //! of the name, so a scenario's seeds do not change when others are added or filtered out),
 //! and the grid fields `method`, `setting`, `workpiece`, `initial_error_mm`, `error_axis`,
 //! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `mac`, `itc`, `weighting`,
-//! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n` (see
+//! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
+//! overrides of the methods' tuned parameters `approach_speed_mm_s`, `vi_rate_per_s`,
+//! `spiral_pitch_mm` (see
 //! [`RunSpec`] for their meaning and units). An unknown field, a bad value or an
 //! out-of-range value is an error naming the line and the field.
 
@@ -93,7 +95,7 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for Values<T> {
 /// Declares the grid fields once: the TOML table, its merge with the defaults, and the
 /// expansion into runs, in this order.
 macro_rules! grid {
-    ($($field:ident: $ty:ty),* $(,)?) => {
+    ($($field:ident: $ty:ty $(as $wrap:ident)?),* $(,)?) => {
         /// A `[defaults]` or `[[scenario]]` table.
         #[derive(Debug, Clone, Default, Deserialize)]
         #[serde(deny_unknown_fields)]
@@ -129,7 +131,7 @@ macro_rules! grid {
                             .flat_map(|(spec, spans)| {
                                 values.get_ref().0.iter().map(move |v| {
                                     let mut s = spec.clone();
-                                    s.$field = v.clone();
+                                    s.$field = $($wrap)?(v.clone());
                                     let mut spans = spans.clone();
                                     spans.push((stringify!($field), span));
                                     (s, spans)
@@ -162,6 +164,9 @@ grid! {
     vision_dropout: f64,
     ft_noise_n: f64,
     ft_bias_n: f64,
+    approach_speed_mm_s: f64 as Some,
+    vi_rate_per_s: f64 as Some,
+    spiral_pitch_mm: f64 as Some,
 }
 
 #[derive(Debug, Deserialize)]

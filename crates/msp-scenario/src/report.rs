@@ -369,6 +369,7 @@ pub fn build(results: &[RunResult]) -> Report {
             Study::Comparison => comparison(&mut md, &runs),
             Study::Ablation => ablation(&mut md, &runs),
             Study::Stress => {}
+            Study::Tuning => tuning(&mut md, &runs),
         }
         table(&mut md, &runs);
     }
@@ -617,6 +618,88 @@ fn comparison(md: &mut String, runs: &[&RunResult]) {
             },
         ],
     );
+}
+
+/// The tuning rule, the same for every method: over the values tried for the method's knob
+/// (on the tuning seeds), the highest success rate; then the highest rate of ground-truth
+/// seated runs (for a method that cannot decide); then the lowest median peak force.
+pub fn tuning_choice(runs: &[&RunResult], method: Method) -> Option<f64> {
+    let mut best: Option<(f64, (usize, usize, f64))> = None;
+    for (value, g) in tuning_groups(runs, method) {
+        let n = g.len();
+        let score = (
+            g.iter().filter(|r| r.success).count() * 1000 / n.max(1),
+            g.iter().filter(|r| r.seated_at_s.is_some()).count() * 1000 / n.max(1),
+            median(g.iter().map(|r| r.peak_force_n)).unwrap_or(f64::INFINITY),
+        );
+        let better = match &best {
+            None => true,
+            Some((_, b)) => {
+                (score.0, score.1) > (b.0, b.1) || ((score.0, score.1) == (b.0, b.1) && score.2 < b.2)
+            }
+        };
+        if better {
+            best = Some((value, score));
+        }
+    }
+    best.map(|b| b.0)
+}
+
+/// A method's tuning runs grouped by the value of its knob, ascending.
+fn tuning_groups<'a>(runs: &[&'a RunResult], method: Method) -> Vec<(f64, Vec<&'a RunResult>)> {
+    let mut out: Vec<(f64, Vec<&RunResult>)> = Vec::new();
+    for r in runs.iter().filter(|r| r.spec.method == method) {
+        let Some(v) = r.spec.tuned().get(method.knob()) else {
+            continue;
+        };
+        match out.iter_mut().find(|(x, _)| *x == v) {
+            Some((_, g)) => g.push(r),
+            None => out.push((v, vec![r])),
+        }
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+fn tuning(md: &mut String, runs: &[&RunResult]) {
+    md.push_str(
+        "Each method has one parameter, tuned by one rule on seeds no other study uses (the \
+         `tune-*` scenarios; seeds derive from the scenario name): over the values tried, the \
+         highest success rate, then the highest rate of ground-truth seated runs (for a method \
+         that cannot decide), then the lowest median peak force. The chosen values are the \
+         defaults every other study runs (`Method::tuned`).\n\n",
+    );
+    md.push_str("| method | parameter | value | runs | success | seated | median peak force (N) | |\n|---|---|---|---|---|---|---|---|\n");
+    let mut checks = Vec::new();
+    for m in Method::ALL {
+        let groups = tuning_groups(runs, m);
+        if groups.is_empty() {
+            continue;
+        }
+        let chosen = tuning_choice(runs, m);
+        for (v, g) in &groups {
+            let _ = writeln!(
+                md,
+                "| {} | `{}` | {v} | {} | {} | {} | {} | {} |",
+                m.label(),
+                m.knob(),
+                g.len(),
+                pct(g.iter().filter(|r| r.success).count(), g.len()),
+                pct(g.iter().filter(|r| r.seated_at_s.is_some()).count(), g.len()),
+                fmt(median(g.iter().map(|r| r.peak_force_n)), 2),
+                if Some(*v) == chosen { "chosen" } else { "" },
+            );
+        }
+        let default = m.tuned().get(m.knob());
+        checks.push(Check {
+            what: format!("{}: the default `{}` is the tuned value", m.label(), m.knob()),
+            paper: "-".into(),
+            ours: format!("default {}, chosen {}", fmt(default, 3), fmt(chosen, 3)),
+            pass: chosen.map(|c| Some(c) == default),
+        });
+    }
+    md.push('\n');
+    checks_md(md, &checks);
 }
 
 fn ablation(md: &mut String, runs: &[&RunResult]) {

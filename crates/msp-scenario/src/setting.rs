@@ -38,8 +38,6 @@ pub struct ControlSetting {
     pub contact_stiffness_n_m: f64,
     /// Natural frequency of the reference filter that smooths `X_e`, rad/s.
     pub reference_omega: f64,
-    /// Largest speed of the smoothed reference, m/s.
-    pub max_speed_m_s: f64,
     /// Desired contact force `F_d`, N (between the preload 5 N and `F_max` 10 N).
     pub f_desired_n: f64,
     /// `M-bar` of (69), kg m^2.
@@ -57,7 +55,6 @@ impl ControlSetting {
                 dt_s: 2e-6,
                 contact_stiffness_n_m: 1e5,
                 reference_omega: 40.0,
-                max_speed_m_s: 0.03,
                 f_desired_n: 6.5,
                 m_bar,
             },

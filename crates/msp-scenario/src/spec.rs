@@ -21,11 +21,14 @@ pub enum Study {
     Ablation,
     /// Beyond the paper: larger errors, faster platforms, noisier sensors.
     Stress,
+    /// The tuning of each method's one parameter, on seeds apart from every other study's.
+    Tuning,
 }
 
 impl Study {
     /// Every study, in report order.
-    pub const ALL: [Study; 5] = [
+    pub const ALL: [Study; 6] = [
+        Study::Tuning,
         Study::Simulation,
         Study::Dynamic,
         Study::Comparison,
@@ -41,6 +44,7 @@ impl Study {
             Study::Comparison => "Method comparison (5.2.3, Fig. 20)",
             Study::Ablation => "Ablations and variants (5.1.2)",
             Study::Stress => "Stress band (beyond the paper)",
+            Study::Tuning => "Tuning of each method (tuning seeds)",
         }
     }
 }
@@ -79,9 +83,69 @@ impl Method {
         }
     }
 
+    /// The parameter the tuning study varies for this method (see [`Tuned`]).
+    pub fn knob(self) -> &'static str {
+        match self {
+            Method::MspImpedance | Method::MspRigid => "approach_speed_mm_s",
+            Method::VariableImpedance => "vi_rate_per_s",
+            Method::Spiral => "spiral_pitch_mm",
+        }
+    }
+
+    /// The method's tuned parameters: the values the tuning study (`tune-*` scenarios of
+    /// the default matrix) chose by the rule of [`crate::report`], and the defaults every
+    /// other study runs.
+    pub fn tuned(self) -> Tuned {
+        // Untuned parameters (not the method's knob) keep their defaults: 30 mm/s, 10 1/s,
+        // 1 mm.
+        let defaults = Tuned {
+            approach_speed_mm_s: 30.0,
+            vi_rate_per_s: 10.0,
+            spiral_pitch_mm: 1.0,
+        };
+        match self {
+            Method::MspImpedance | Method::MspRigid => Tuned {
+                approach_speed_mm_s: 20.0,
+                ..defaults
+            },
+            Method::VariableImpedance => Tuned {
+                vi_rate_per_s: 1.0,
+                ..defaults
+            },
+            Method::Spiral => Tuned {
+                spiral_pitch_mm: 0.5,
+                ..defaults
+            },
+        }
+    }
+
     /// Whether the method runs the MSP strategy (and so estimates and decides).
     pub fn uses_msp(self) -> bool {
         matches!(self, Method::MspImpedance | Method::MspRigid)
+    }
+}
+
+/// The tunable parameters of the methods (each method's own is its [`Method::knob`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tuned {
+    /// Largest speed of the smoothed reference (the approach), mm/s; the spiral's approach
+    /// speed too.
+    pub approach_speed_mm_s: f64,
+    /// Adaptation rate `sigma / T` of the variable impedance (Duan et al. 2018), 1/s.
+    pub vi_rate_per_s: f64,
+    /// Radial growth of the spiral per revolution, mm.
+    pub spiral_pitch_mm: f64,
+}
+
+impl Tuned {
+    /// The value of `knob` (one of [`Method::knob`]'s names).
+    pub fn get(&self, knob: &str) -> Option<f64> {
+        match knob {
+            "approach_speed_mm_s" => Some(self.approach_speed_mm_s),
+            "vi_rate_per_s" => Some(self.vi_rate_per_s),
+            "spiral_pitch_mm" => Some(self.spiral_pitch_mm),
+            _ => None,
+        }
     }
 }
 
@@ -208,6 +272,15 @@ pub struct RunSpec {
     pub ft_noise_n: f64,
     /// F/T sensor bias on each axis, N.
     pub ft_bias_n: f64,
+    /// Override of the method's tuned approach speed, mm/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub approach_speed_mm_s: Option<f64>,
+    /// Override of the tuned variable-impedance adaptation rate, 1/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vi_rate_per_s: Option<f64>,
+    /// Override of the tuned spiral pitch, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spiral_pitch_mm: Option<f64>,
 }
 
 impl Default for RunSpec {
@@ -238,6 +311,9 @@ impl Default for RunSpec {
             vision_dropout: 0.0,
             ft_noise_n: 0.05,
             ft_bias_n: 0.0,
+            approach_speed_mm_s: None,
+            vi_rate_per_s: None,
+            spiral_pitch_mm: None,
         }
     }
 }
@@ -315,6 +391,16 @@ impl RunSpec {
             "within +-5 N",
         )?;
         Ok(())
+    }
+
+    /// The method's tuned parameters with this run's overrides.
+    pub fn tuned(&self) -> Tuned {
+        let t = self.method.tuned();
+        Tuned {
+            approach_speed_mm_s: self.approach_speed_mm_s.unwrap_or(t.approach_speed_mm_s),
+            vi_rate_per_s: self.vi_rate_per_s.unwrap_or(t.vi_rate_per_s),
+            spiral_pitch_mm: self.spiral_pitch_mm.unwrap_or(t.spiral_pitch_mm),
+        }
     }
 
     /// A short label of what varies between runs: method, error, platform.
