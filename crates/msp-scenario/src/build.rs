@@ -270,8 +270,7 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
                 approach_speed: max_speed,
                 ..SpiralParams::default()
             };
-            let c = SpiralSearch::new(inner, params, task)
-                .map_err(|e| fail("spiral", &e))?;
+            let c = SpiralSearch::new(inner, params, task).map_err(|e| fail("spiral", &e))?;
             AnyController::Spiral(Box::new(c))
         }
     };

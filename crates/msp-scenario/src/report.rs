@@ -635,7 +635,8 @@ pub fn tuning_choice(runs: &[&RunResult], method: Method) -> Option<f64> {
         let better = match &best {
             None => true,
             Some((_, b)) => {
-                (score.0, score.1) > (b.0, b.1) || ((score.0, score.1) == (b.0, b.1) && score.2 < b.2)
+                (score.0, score.1) > (b.0, b.1)
+                    || ((score.0, score.1) == (b.0, b.1) && score.2 < b.2)
             }
         };
         if better {
@@ -685,14 +686,21 @@ fn tuning(md: &mut String, runs: &[&RunResult]) {
                 m.knob(),
                 g.len(),
                 pct(g.iter().filter(|r| r.success).count(), g.len()),
-                pct(g.iter().filter(|r| r.seated_at_s.is_some()).count(), g.len()),
+                pct(
+                    g.iter().filter(|r| r.seated_at_s.is_some()).count(),
+                    g.len()
+                ),
                 fmt(median(g.iter().map(|r| r.peak_force_n)), 2),
                 if Some(*v) == chosen { "chosen" } else { "" },
             );
         }
         let default = m.tuned().get(m.knob());
         checks.push(Check {
-            what: format!("{}: the default `{}` is the tuned value", m.label(), m.knob()),
+            what: format!(
+                "{}: the default `{}` is the tuned value",
+                m.label(),
+                m.knob()
+            ),
             paper: "-".into(),
             ours: format!("default {}, chosen {}", fmt(default, 3), fmt(chosen, 3)),
             pass: chosen.map(|c| Some(c) == default),

@@ -1,0 +1,66 @@
+//! The method comparison of Fig. 20 as a test, on seeds of its own (neither the tuning nor
+//! the matrix's evaluation seeds): under the same platform motion, MSP + impedance finishes
+//! with the lowest contact force; MSP without the impedance model pushes far harder; variable
+//! impedance and spiral search, which have no perception, never decide Finish.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use msp_scenario::{Method, RunResult, RunSpec, Study, run_many};
+
+fn runs() -> Vec<RunResult> {
+    let mut specs = Vec::new();
+    for (m, method) in Method::ALL.into_iter().enumerate() {
+        for k in 0..3u32 {
+            specs.push(RunSpec {
+                scenario: format!("fig20-test-{m}"),
+                study: Study::Comparison,
+                index: k,
+                seed: 77_000 + u64::from(k),
+                method,
+                amplitude_mm: 1.0,
+                frequency_hz: 1.0,
+                initial_error_mm: 3.0,
+                ..RunSpec::default()
+            });
+        }
+    }
+    run_many(&specs, 2, &|_| {})
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn fig20_ordering_on_held_out_seeds() {
+    let results = runs();
+    let of =
+        |m: Method| -> Vec<&RunResult> { results.iter().filter(|r| r.spec.method == m).collect() };
+    let peak = |m: Method| median(of(m).iter().map(|r| r.peak_force_n).collect());
+    for r in &results {
+        eprintln!(
+            "{}: success {}, seated {:?}, peak {:.2} N, collisions {}",
+            r.spec.method.label(),
+            r.success,
+            r.seated_at_s,
+            r.peak_force_n,
+            r.collisions
+        );
+        assert!(!r.false_finish, "no false Finish: {:?}", r.spec);
+    }
+    // The paper's method finishes every run, under F_max.
+    assert!(of(Method::MspImpedance).iter().all(|r| r.success));
+    let (imp, rigid, vi, spiral) = (
+        peak(Method::MspImpedance),
+        peak(Method::MspRigid),
+        peak(Method::VariableImpedance),
+        peak(Method::Spiral),
+    );
+    // Blue lowest, orange highest (Fig. 20): the impedance model is what keeps the force low.
+    assert!(imp < vi && imp <= spiral, "{imp} vs {vi} / {spiral}");
+    assert!(rigid > 2.0 * imp && rigid > 10.0, "{rigid} vs {imp}");
+    // Without perception there is no decision.
+    for m in [Method::VariableImpedance, Method::Spiral] {
+        assert!(of(m).iter().all(|r| r.time_to_finish_s.is_none()), "{m:?}");
+    }
+}
