@@ -398,13 +398,16 @@ pub fn build(results: &[RunResult]) -> Report {
 
 /// The headline table: one row per study.
 pub fn headline(md: &mut String, results: &[RunResult]) {
-    md.push_str("| study | runs | success | false Finish | time to Finish (median, s) | final target error (median, mm) | peak force, MSP + impedance (max, N) |\n|---|---|---|---|---|---|---|\n");
+    md.push_str("| study | runs | success | false Finish | time to Finish (median, s) | final target error (median, mm) | peak force, MSP + impedance, scaled setting (max, N) |\n|---|---|---|---|---|---|---|\n");
     for study in Study::ALL {
         let runs = of_study(results, study);
         if runs.is_empty() {
             continue;
         }
-        let imp = msp_imp(&runs);
+        let imp: Vec<&RunResult> = msp_imp(&runs)
+            .into_iter()
+            .filter(|r| r.spec.setting == Setting::Scaled)
+            .collect();
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {} |",

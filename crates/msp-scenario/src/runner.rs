@@ -89,12 +89,14 @@ pub struct RunResult {
     /// the dwell), s: the measure for a controller that never decides.
     pub seated_at_s: Option<f64>,
     /// `|X_e - B|` at the end, mm.
+    #[serde(deserialize_with = "nan_if_null")]
     pub final_target_error_mm: f64,
     /// Largest wall-angle error of the final belief, degrees (MSP only).
     pub angle_error_deg: Option<f64>,
     /// Largest wall-depth error of the final belief, mm (MSP only).
     pub depth_error_mm: Option<f64>,
     /// Peak contact force, N.
+    #[serde(deserialize_with = "nan_if_null")]
     pub peak_force_n: f64,
     /// Mean contact force above the 2 N filter, N.
     pub mean_contact_force_n: Option<f64>,
@@ -103,10 +105,13 @@ pub struct RunResult {
     /// Peak force of each collision, N.
     pub collision_peaks_n: Vec<f64>,
     /// RMS of `|X_c - X|`, mm.
+    #[serde(deserialize_with = "nan_if_null")]
     pub tracking_rms_mm: f64,
     /// Largest `|X_c - X|`, mm.
+    #[serde(deserialize_with = "nan_if_null")]
     pub tracking_max_mm: f64,
     /// Largest step of `X_c` between trace samples (0.1 ms apart), mm.
+    #[serde(deserialize_with = "nan_if_null")]
     pub command_max_jump_mm: f64,
     /// Decisions against the ground truth.
     pub confusion: Confusion,
@@ -118,6 +123,12 @@ pub struct RunResult {
     pub sim_time_s: f64,
     /// The decimated trace (replica 0 of each grid point only).
     pub trace: Option<RunTrace>,
+}
+
+/// Reads a number that JSON wrote as `null` (serde_json writes NaN, a failed run's metric, as
+/// `null`) back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Trace samples every 0.1 ms of simulated time.

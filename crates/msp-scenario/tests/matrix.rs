@@ -106,4 +106,9 @@ fn a_run_that_cannot_be_built_is_reported_not_lost() {
     }
     assert!(!r[0].success);
     assert!(report::build(&r).summary.contains("Runs that failed"));
+    // Its NaN metrics survive runs.jsonl (written as null, read back as NaN).
+    let back = from_jsonl(&to_jsonl(&r).unwrap(), "runs.jsonl").unwrap();
+    assert!(back[0].peak_force_n.is_nan() && back[0].final_target_error_mm.is_nan());
+    assert_eq!(back[0].status, r[0].status);
+    assert_eq!(report::build(&back), report::build(&r));
 }
