@@ -15,7 +15,8 @@ pub const USAGE: &str = "\
       --seeds N         N seeds per grid point instead of the file's
       --shard I/N       only shard I of N (1-based), for job arrays; merge the shards after
       --threads N       worker threads (default: every core); results do not depend on it
-      --out DIR         report directory (default target/msp-report)
+      --out DIR         report directory (default target/msp-report, or
+                        target/msp-report/shard-I-of-N with --shard)
   merge --out DIR RUNS...   join shards' runs.jsonl (files or report directories) into one report
 ";
 
@@ -52,7 +53,7 @@ pub fn scenarios(args: &[String], root: &Path) -> Result<(), String> {
     let mut file: Option<String> = None;
     let mut selection = Selection::default();
     let mut threads = std::thread::available_parallelism().map_or(1, usize::from);
-    let mut out = default_out(root);
+    let mut out: Option<PathBuf> = None;
     let mut i = 0;
     while i < args.len() {
         match args[i].as_str() {
@@ -81,11 +82,16 @@ pub fn scenarios(args: &[String], root: &Path) -> Result<(), String> {
                         format!("--threads expects a positive integer, got `{v}`")
                     })?;
             }
-            "--out" => out = PathBuf::from(value(args, &mut i, "--out")?),
+            "--out" => out = Some(PathBuf::from(value(args, &mut i, "--out")?)),
             other => return Err(format!("unknown option `{other}`\n\n{USAGE}")),
         }
         i += 1;
     }
+    // Shards of one job array must not overwrite each other's report.
+    let out = out.unwrap_or_else(|| match selection.shard {
+        Some((i, n)) => default_out(root).join(format!("shard-{}-of-{n}", i + 1)),
+        None => default_out(root),
+    });
     let (text, name) = match &file {
         Some(f) => (
             std::fs::read_to_string(f).map_err(|e| format!("{f}: {e}"))?,

@@ -230,14 +230,12 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
             };
             let inner =
                 cartesian(compliance, x0, Vector2::zeros()).map_err(|e| fail("controller", &e))?;
-            let msp = MspController::new(
-                inner,
-                msp_config(spec),
-                task,
-                initial,
-                ChaCha8Rng::seed_from_u64(spec.seed),
-            )
-            .map_err(|e| fail("msp", &e))?;
+            // The world draws its sensor noise from stream 0 of the run's seed; the particles
+            // come from stream 1, so the two never read the same numbers.
+            let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+            rng.set_stream(1);
+            let msp = MspController::new(inner, msp_config(spec), task, initial, rng)
+                .map_err(|e| fail("msp", &e))?;
             AnyController::Msp(Box::new(msp))
         }
         Method::VariableImpedance => {

@@ -17,9 +17,11 @@
 //! initial_error_mm = [-0.8, -3, 0, 3, 10]
 //! ```
 //!
-//! Fields: `name` (required, unique), `study` (`simulation`, `dynamic`, `comparison`,
-//! `ablation`, `stress`), `seeds` (runs per grid point), `seed` (base seed; by default a hash
-//! of the name, so a scenario's seeds do not change when others are added or filtered out),
+//! Fields: `name` (required, unique; not in `[defaults]`), `study` (`tuning`, `simulation`,
+//! `dynamic`, `comparison`, `ablation`, `stress`; `simulation` when not given), `seeds` (runs
+//! per grid point, at most 2^20 - 1), `seed` (base seed, not in `[defaults]`; by default a
+//! hash of the name, so a scenario's seeds do not change when others are added or filtered
+//! out; two runs of a matrix never share a seed),
 //! and the grid fields `method`, `setting`, `workpiece`, `initial_error_mm`, `error_axis`,
 //! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `mac`, `itc`, `weighting`,
 //! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
@@ -198,6 +200,9 @@ fn line_of(text: &str, at: usize) -> usize {
         + 1
 }
 
+/// Most seeds per grid point (the replica index must stay below the grid point's stride).
+pub const MAX_SEEDS: u32 = (1 << 20) - 1;
+
 /// The seed of replica `replica` of grid point `point`: the same whatever the number of
 /// seeds per point, so `--seeds` only adds or drops replicas.
 fn seed_of(base: u64, point: usize, replica: u32) -> u64 {
@@ -232,6 +237,17 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<Scenario>> {
         parse_error(format!("{}{}", line.unwrap_or_default(), e.message()))
     })?;
     let defaults = parsed.defaults.unwrap_or_default();
+    for (field, span) in [
+        ("name", defaults.name.as_ref().map(|n| n.span().start)),
+        ("seed", defaults.seed.as_ref().map(|n| n.span().start)),
+    ] {
+        if let Some(at) = span {
+            return Err(parse_error(format!(
+                "line {}: field `{field}` belongs to a [[scenario]], not to [defaults]",
+                line_of(text, at)
+            )));
+        }
+    }
     let mut out: Vec<Scenario> = Vec::new();
     for table in parsed.scenario {
         let at = line_of(text, table.span().start);
@@ -253,13 +269,13 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<Scenario>> {
             .as_ref()
             .map_or(Study::Simulation, |s| *s.get_ref());
         let seeds = table.seeds.as_ref().map_or(1, |s| *s.get_ref());
-        if seeds == 0 {
+        if seeds == 0 || seeds > MAX_SEEDS {
             let line = table
                 .seeds
                 .as_ref()
                 .map_or(at, |s| line_of(text, s.span().start));
             return Err(parse_error(format!(
-                "line {line}: field `seeds`: must be at least 1"
+                "line {line}: field `seeds`: must be in 1..={MAX_SEEDS}"
             )));
         }
         let base_seed = table
@@ -353,6 +369,13 @@ pub fn select(scenarios: &[Scenario], selection: &Selection) -> Result<Vec<RunSp
             selection.filter.clone().unwrap_or_default()
         )));
     }
+    if let Some(n) = selection.seeds
+        && (n == 0 || n > MAX_SEEDS)
+    {
+        return Err(ScenarioError::Usage(format!(
+            "--seeds must be in 1..={MAX_SEEDS}, got {n}"
+        )));
+    }
     let mut runs = Vec::new();
     for s in kept {
         match selection.seeds {
@@ -373,6 +396,18 @@ pub fn select(scenarios: &[Scenario], selection: &Selection) -> Result<Vec<RunSp
                 }
             }
         }
+    }
+    // Two runs never share a seed (an explicit `seed` could make two scenarios overlap).
+    let mut seeds: Vec<(u64, &str, u32)> = runs
+        .iter()
+        .map(|r| (r.seed, r.scenario.as_str(), r.index))
+        .collect();
+    seeds.sort_unstable();
+    if let Some(w) = seeds.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(ScenarioError::Usage(format!(
+            "runs `{}` #{} and `{}` #{} share the seed {}: give one of the scenarios another `seed`",
+            w[0].1, w[0].2, w[1].1, w[1].2, w[0].0
+        )));
     }
     if let Some((i, n)) = selection.shard {
         runs = runs.into_iter().skip(i).step_by(n).collect();
@@ -459,6 +494,10 @@ duration_s = 4
         assert!(e.contains("line 3") && e.contains("seeds"), "{e}");
         let e = error("[[scenario]\nname = 1");
         assert!(e.contains("line 1"), "{e}");
+        let e = error("[defaults]\nseeds = 2\nseed = 7\n[[scenario]]\nname = \"a\"\n");
+        assert!(e.contains("line 3") && e.contains("seed"), "{e}");
+        let e = error("[[scenario]]\nname = \"a\"\nseeds = 2000000\n");
+        assert!(e.contains("line 3") && e.contains("seeds"), "{e}");
     }
 
     #[test]
@@ -526,6 +565,16 @@ duration_s = 4
             .is_err()
         );
         assert_eq!(parse_shard("2/4").unwrap(), (1, 4));
+        // Two scenarios given the same base seed collide, and that is an error.
+        let clash = parse(
+            "[[scenario]]\nname = \"a\"\nseed = 5\n[[scenario]]\nname = \"b\"\nseed = 5\n",
+            "t",
+        )
+        .unwrap();
+        let e = select(&clash, &Selection::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("share the seed 5"), "{e}");
         for bad in ["0/4", "5/4", "x", "1/0", "1-2"] {
             assert!(parse_shard(bad).is_err(), "{bad}");
         }

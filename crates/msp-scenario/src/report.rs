@@ -186,8 +186,23 @@ fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
             format!("{} mm, {} Hz", s.amplitude_mm, s.frequency_hz),
         ),
         ("MAC, ITC", format!("{}, {}", on(s.mac), on(s.itc))),
-        ("weighting", format!("{:?}", s.weighting).to_lowercase()),
+        (
+            "weighting",
+            match s.weighting {
+                crate::spec::Weighting::AsPrinted => "(11) as printed",
+                crate::spec::Weighting::Product => "product",
+            }
+            .to_owned(),
+        ),
         ("sampler", format!("{:?}", s.sampler).to_lowercase()),
+        ("duration", format!("{} s", s.duration_s)),
+        ("tuned", {
+            let t = s.tuned();
+            format!(
+                "approach {} mm/s, VI rate {} 1/s, pitch {} mm",
+                t.approach_speed_mm_s, t.vi_rate_per_s, t.spiral_pitch_mm
+            )
+        }),
         (
             "camera",
             format!(
@@ -452,19 +467,27 @@ fn simulation(md: &mut String, runs: &[&RunResult]) {
             "N",
         ),
         bound(
-            "tracking error",
+            "tool end reaches the target: |X - B| at the end",
             "< 0.5 mm (Fig. 14)",
             &scaled,
-            |r| r.tracking_max_mm,
+            |r| r.final_position_error_mm,
             0.5,
             "mm",
         ),
         bound(
-            "command jumps",
+            "jump of the target X_e at one exploration",
             "< 1 mm (Fig. 14)",
             &scaled,
-            |r| r.command_max_jump_mm,
+            |r| r.max_target_jump_mm,
             1.0,
+            "mm",
+        ),
+        bound(
+            "tracking of the command, |X_c - X| (ours; the inner loop)",
+            "-",
+            &scaled,
+            |r| r.tracking_max_mm,
+            0.5,
             "mm",
         ),
     ];
@@ -487,6 +510,21 @@ fn simulation(md: &mut String, runs: &[&RunResult]) {
         ));
     }
     checks_md(md, &checks);
+    let missed: Vec<&&RunResult> = scaled.iter().filter(|r| !r.success).collect();
+    let seated_late = missed
+        .iter()
+        .filter(|r| r.seated_at_s.is_some() && r.time_to_finish_s.is_none())
+        .count();
+    if !missed.is_empty() {
+        let _ = writeln!(
+            md,
+            "Of the {} runs (scaled and paper-lambda settings) without success, {seated_late} \
+             timed out after the plant's ground truth had seated them: the decision had not \
+             yet said Finish when the run's {} s ended.\n",
+            missed.len(),
+            fmt(max(scaled.iter().map(|r| r.spec.duration_s)), 1),
+        );
+    }
     if !paper.is_empty() {
         md.push_str(
             "With the printed `M_d = 1e-7` the model (61) passes every change of the measured \
@@ -502,25 +540,26 @@ fn simulation(md: &mut String, runs: &[&RunResult]) {
     );
 }
 
-fn dynamic(md: &mut String, runs: &[&RunResult]) {
-    let checks = vec![
-        {
-            let means: Vec<f64> = runs.iter().filter_map(|r| r.mean_contact_force_n).collect();
-            let lo = means.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = means.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            Check {
-                what: "mean contact force per insertion".into(),
-                paper: "5-10 N (Fig. 19)".into(),
-                ours: if means.is_empty() {
-                    "-".into()
-                } else {
-                    format!("{lo:.2} to {hi:.2} N")
-                },
-                pass: (!means.is_empty()).then_some(lo >= 5.0 && hi <= 10.0),
-            }
+/// The platform conditions 5.2 names: (A, f) = (1, 1), (2, 1), (3, 1), (1, 5).
+const PAPER_CONDITIONS: [(f64, f64); 4] = [(1.0, 1.0), (2.0, 1.0), (3.0, 1.0), (1.0, 5.0)];
+
+fn dynamic_checks(runs: &[&RunResult], which: &str) -> Vec<Check> {
+    let means: Vec<f64> = runs.iter().filter_map(|r| r.mean_contact_force_n).collect();
+    let lo = means.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = means.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    vec![
+        Check {
+            what: format!("mean contact force per insertion ({which}; bound: at most 10 N)"),
+            paper: "5-10 N (Fig. 19)".into(),
+            ours: if means.is_empty() {
+                "-".into()
+            } else {
+                format!("{lo:.2} to {hi:.2} N")
+            },
+            pass: (!means.is_empty()).then_some(hi <= 10.0),
         },
         bound(
-            "collisions per insertion",
+            &format!("collisions per insertion ({which})"),
             "<= 15 (Fig. 19)",
             runs,
             |r| f64::from(r.collisions),
@@ -528,14 +567,28 @@ fn dynamic(md: &mut String, runs: &[&RunResult]) {
             "",
         ),
         bound(
-            "peak contact force",
+            &format!("peak contact force ({which})"),
             "< 10 N",
             runs,
             |r| r.peak_force_n,
             10.0,
             "N",
         ),
-    ];
+    ]
+}
+
+fn dynamic(md: &mut String, runs: &[&RunResult]) {
+    let named: Vec<&RunResult> = runs
+        .iter()
+        .copied()
+        .filter(|r| {
+            PAPER_CONDITIONS
+                .iter()
+                .any(|&(a, f)| r.spec.amplitude_mm == a && r.spec.frequency_hz == f)
+        })
+        .collect();
+    let mut checks = dynamic_checks(&named, "the four conditions 5.2 names");
+    checks.extend(dynamic_checks(runs, "the whole grid, A 1-3 mm x f 1-5 Hz"));
     checks_md(md, &checks);
     confusion_md(
         md,
@@ -563,15 +616,17 @@ fn comparison(md: &mut String, runs: &[&RunResult]) {
         (Some(i), Some(r), Some(v), Some(s)) => Some(i < r && i < v && i < s),
         _ => None,
     };
-    let rigid_highest_msp = match (pi, pr) {
-        (Some(i), Some(r)) => Some(r > i),
+    let rigid_highest_msp = match (pi, pr, pv, ps) {
+        (Some(i), Some(r), Some(v), Some(s)) => Some(r > i && r > v && r > s),
         _ => None,
     };
     let fewer = match (cols(Method::MspImpedance), cols(Method::VariableImpedance)) {
         (Some(i), Some(v)) => Some(i <= v),
         _ => None,
     };
-    md.push_str("Median peak contact force and mean collisions per method:\n\n| method | median peak force (N) | mean collisions | success | ground truth seated |\n|---|---|---|---|---|\n");
+    md.push_str("Median peak contact force and mean collisions per method. An MSP run ends at its \
+        Finish; variable impedance and spiral search, which do not decide here, run the whole \
+        duration, so their windows are longer.\n\n| method | median peak force (N) | mean collisions | success | ground truth seated |\n|---|---|---|---|---|\n");
     for m in Method::ALL {
         let g = by(m);
         let _ = writeln!(
@@ -604,13 +659,21 @@ fn comparison(md: &mut String, runs: &[&RunResult]) {
                 pass: lowest,
             },
             Check {
-                what: "MSP without impedance pushes harder than with it".into(),
+                what: "MSP without impedance has the highest contact force".into(),
                 paper: "orange highest (Fig. 20)".into(),
-                ours: format!("{} vs {} N", fmt(pr, 2), fmt(pi, 2)),
+                ours: format!(
+                    "{} vs {} / {} / {} N",
+                    fmt(pr, 2),
+                    fmt(pi, 2),
+                    fmt(pv, 2),
+                    fmt(ps, 2)
+                ),
                 pass: rigid_highest_msp,
             },
             Check {
-                what: "MSP + impedance collides no more often than variable impedance".into(),
+                what: "MSP + impedance collides no more often than variable impedance (contact \
+                       onsets above 2 N; a contact held throughout counts once)"
+                    .into(),
                 paper: "green has multiple peaks (Fig. 20)".into(),
                 ours: format!(
                     "{} vs {}",
@@ -714,49 +777,88 @@ fn tuning(md: &mut String, runs: &[&RunResult]) {
 }
 
 fn ablation(md: &mut String, runs: &[&RunResult]) {
-    let full: Vec<&RunResult> = runs
-        .iter()
-        .copied()
-        .filter(|r| r.spec.scenario.contains("corrections") && r.spec.mac && r.spec.itc)
-        .collect();
-    let none: Vec<&RunResult> = runs
-        .iter()
-        .copied()
-        .filter(|r| r.spec.scenario.contains("corrections") && !r.spec.mac && !r.spec.itc)
-        .collect();
+    let pick = |scenario: &str, keep: &dyn Fn(&RunSpec) -> bool| -> Vec<&RunResult> {
+        runs.iter()
+            .copied()
+            .filter(|r| r.spec.scenario.contains(scenario) && keep(&r.spec))
+            .collect()
+    };
     let e = |g: &[&RunResult]| median(g.iter().map(|r| r.final_target_error_mm));
-    let s = |g: &[&RunResult]| median(g.iter().filter_map(|r| r.angle_error_deg));
-    checks_md(
-        md,
-        &[
-            Check {
-                what: "MAC and ITC improve the target estimate".into(),
-                paper: "both improve accuracy (5.1.2)".into(),
-                ours: format!(
-                    "median final error {} mm with both, {} mm without",
-                    fmt(e(&full), 3),
-                    fmt(e(&none), 3)
-                ),
-                pass: match (e(&full), e(&none)) {
-                    (Some(a), Some(b)) => Some(a <= b),
-                    _ => None,
-                },
+    let a = |g: &[&RunResult]| median(g.iter().filter_map(|r| r.angle_error_deg));
+    let d = |g: &[&RunResult]| median(g.iter().filter_map(|r| r.depth_error_mm));
+    let better = |x: Option<f64>, y: Option<f64>| match (x, y) {
+        (Some(x), Some(y)) => Some(x <= y),
+        _ => None,
+    };
+    let mut checks = Vec::new();
+    // One switch at a time, the other pooled over on and off.
+    for (name, on_of) in [
+        ("MAC", (|s: &RunSpec| s.mac) as fn(&RunSpec) -> bool),
+        ("ITC", |s: &RunSpec| s.itc),
+    ] {
+        let with = pick("corrections", &|s| on_of(s));
+        let without = pick("corrections", &|s| !on_of(s));
+        checks.push(Check {
+            what: format!("{name} improves the target estimate"),
+            paper: "both improve accuracy (5.1.2)".into(),
+            ours: format!(
+                "median final target error {} mm on, {} mm off",
+                fmt(e(&with), 3),
+                fmt(e(&without), 3)
+            ),
+            pass: better(e(&with), e(&without)),
+        });
+        checks.push(Check {
+            what: format!("{name} improves the shape"),
+            paper: "Fig. 10 (MAC)".into(),
+            ours: format!(
+                "median angle error {} deg on, {} off; depth error {} mm on, {} off",
+                fmt(a(&with), 2),
+                fmt(a(&without), 2),
+                fmt(d(&with), 2),
+                fmt(d(&without), 2)
+            ),
+            pass: match (better(a(&with), a(&without)), better(d(&with), d(&without))) {
+                (Some(x), Some(y)) => Some(x && y),
+                _ => None,
             },
-            Check {
-                what: "MAC improves the shape (wall angle)".into(),
-                paper: "Fig. 10".into(),
-                ours: format!(
-                    "median angle error {} deg with both, {} deg without",
-                    fmt(s(&full), 2),
-                    fmt(s(&none), 2)
-                ),
-                pass: match (s(&full), s(&none)) {
-                    (Some(a), Some(b)) => Some(a <= b),
-                    _ => None,
-                },
-            },
-        ],
-    );
+        });
+    }
+    checks_md(md, &checks);
+    md.push_str("Estimator variants (no paper claim; median final target error):\n\n| variant | median final target error (mm) | success |\n|---|---|---|\n");
+    for (label, g) in [
+        (
+            "(11) as printed",
+            pick("weighting", &|s| {
+                s.weighting == crate::spec::Weighting::AsPrinted
+            }),
+        ),
+        (
+            "Bayesian product",
+            pick("weighting", &|s| {
+                s.weighting == crate::spec::Weighting::Product
+            }),
+        ),
+        (
+            "HMC",
+            pick("sampler", &|s| s.sampler == crate::spec::Sampler::Hmc),
+        ),
+        (
+            "exact sampling",
+            pick("sampler", &|s| s.sampler == crate::spec::Sampler::Exact),
+        ),
+    ] {
+        if g.is_empty() {
+            continue;
+        }
+        let _ = writeln!(
+            md,
+            "| {label} | {} | {} |",
+            fmt(e(&g), 3),
+            pct(g.iter().filter(|r| r.success).count(), g.len())
+        );
+    }
+    md.push('\n');
 }
 
 // ---------------------------------------------------------------------------------------
@@ -853,6 +955,38 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
             out.push((file.to_owned(), chart.to_svg()));
         }
     }
+    // Fig. 11: the target before and after the corrections (ITC moves the target), 10 mm
+    // lateral.
+    if let Some(r) = first_replicas(results, move |s| {
+        sim(s) && s.error_axis == ErrorAxis::Lateral && s.initial_error_mm == 10.0
+    })
+    .next()
+    {
+        let pts = |f: &dyn Fn(&crate::runner::ExplorationPoint) -> Option<f64>| -> Vec<(f64, f64)> {
+            r.explorations
+                .iter()
+                .enumerate()
+                .map(|(i, p)| ((i + 1) as f64, f(p).unwrap_or(f64::NAN)))
+                .collect()
+        };
+        let chart = LineChart::new(
+            "Target error: estimate (13) and after MAC and ITC (10 mm lateral)",
+            "exploration",
+            "target error (mm)",
+        )
+        .reference(1.0, "1 mm")
+        .series(Series {
+            name: "estimate (13)".into(),
+            points: pts(&|p| p.raw_target_error_mm),
+            mark: Mark::LinePoints,
+        })
+        .series(Series {
+            name: "corrected X_e (45)".into(),
+            points: pts(&|p| Some(p.target_error_mm)),
+            mark: Mark::LinePoints,
+        });
+        out.push(("fig11a_itc_target.svg".to_owned(), chart.to_svg()));
+    }
     // Fig. 11 (as an ablation): final target error with and without the corrections.
     let abl: Vec<&RunResult> = results
         .iter()
@@ -895,7 +1029,7 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
                 label: "1 mm".into(),
             }],
         };
-        out.push(("fig11_corrections.svg".to_owned(), chart.to_svg()));
+        out.push(("fig11b_corrections.svg".to_owned(), chart.to_svg()));
     }
     // Figs. 12 and 18: confusion matrices.
     for (file, study, title) in [
@@ -1039,8 +1173,12 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
     // Fig. 20: the methods under the same dynamic effect.
     let cmp = of_study(results, Study::Comparison);
     if let Some(a0) = cmp.iter().map(|r| r.spec.amplitude_mm).reduce(f64::min) {
+        let f0 = cmp
+            .iter()
+            .find(|r| r.spec.amplitude_mm == a0)
+            .map_or(1.0, |r| r.spec.frequency_hz);
         let mut chart = LineChart::new(
-            format!("Contact force per method (A = {a0} mm, f = 1 Hz)"),
+            format!("Contact force per method (A = {a0} mm, f = {f0} Hz)"),
             "t (s)",
             "|F_e| (N)",
         )

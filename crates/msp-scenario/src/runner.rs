@@ -40,6 +40,11 @@ pub struct ExplorationPoint {
     pub trigger: String,
     /// `|X_e^t - B|` after the exploration, mm.
     pub target_error_mm: f64,
+    /// `|B_estimate - B|` of the estimate (13) before the corrections, mm (`None`: the update
+    /// failed).
+    pub raw_target_error_mm: Option<f64>,
+    /// `|X_e^t - X_e^(t-1)|`: how far this exploration moved the target, mm.
+    pub target_jump_mm: f64,
     /// Largest wall-angle error of the corrected features, degrees (`None`: update failed).
     pub angle_error_deg: Option<f64>,
     /// Largest wall-depth error of the corrected features, mm.
@@ -79,7 +84,8 @@ pub struct RunResult {
     /// How it ended.
     pub status: RunStatus,
     /// Finish decided while the ground truth said finished, within the duration, and the
-    /// contact force never reached `F_max`.
+    /// contact force (at every plant step) never reached `F_max`. (Every method commands a
+    /// desired force `F_d` below `F_max`; what can exceed it is the contact force.)
     pub success: bool,
     /// A Finish while the ground truth said unfinished.
     pub false_finish: bool,
@@ -91,11 +97,18 @@ pub struct RunResult {
     /// `|X_e - B|` at the end, mm.
     #[serde(deserialize_with = "nan_if_null")]
     pub final_target_error_mm: f64,
+    /// `|X - B|`: the tool end against the true target at the end, mm (Fig. 14's "reach the
+    /// target position").
+    #[serde(deserialize_with = "nan_if_null")]
+    pub final_position_error_mm: f64,
+    /// Largest move of the target `X_e` at one exploration, mm (Fig. 14's jumps), the first
+    /// exploration's included.
+    pub max_target_jump_mm: f64,
     /// Largest wall-angle error of the final belief, degrees (MSP only).
     pub angle_error_deg: Option<f64>,
     /// Largest wall-depth error of the final belief, mm (MSP only).
     pub depth_error_mm: Option<f64>,
-    /// Peak contact force, N.
+    /// Peak contact force over every plant step, N.
     #[serde(deserialize_with = "nan_if_null")]
     pub peak_force_n: f64,
     /// Mean contact force above the 2 N filter, N.
@@ -137,6 +150,7 @@ const TRACE_PERIOD_S: f64 = 1e-4;
 const KEEP_EVERY: usize = 50;
 
 struct Observed {
+    previous_target: Vector2<f64>,
     force: Vec<(f64, f64)>,
     track: Vec<(Vector2<f64>, Vector2<f64>)>,
     explorations: Vec<ExplorationPoint>,
@@ -166,13 +180,22 @@ fn features_error(v: &Option<[f64; 6]>, truth: &HoleFeatures) -> Option<(f64, f6
     Some((deg(a), d * 1e3))
 }
 
-fn point(r: &ExplorationRecord, truth: &HoleFeatures, truth_finished: bool) -> ExplorationPoint {
+fn point(
+    r: &ExplorationRecord,
+    previous_target: Vector2<f64>,
+    truth: &HoleFeatures,
+    truth_finished: bool,
+) -> ExplorationPoint {
     let corrected = features_error(&r.corrected, truth);
     let raw = features_error(&r.estimate, truth);
     ExplorationPoint {
         t_s: r.t,
         trigger: trigger_name(&r.trigger).into(),
         target_error_mm: (r.target - truth.target()).norm() * 1e3,
+        raw_target_error_mm: r
+            .estimate
+            .map(|e| (Vector2::new(e[2], e[3]) - truth.target()).norm() * 1e3),
+        target_jump_mm: (r.target - previous_target).norm() * 1e3,
         angle_error_deg: corrected.map(|c| c.0),
         depth_error_mm: corrected.map(|c| c.1),
         raw_angle_error_deg: raw.map(|c| c.0),
@@ -185,8 +208,9 @@ fn point(r: &ExplorationRecord, truth: &HoleFeatures, truth_finished: bool) -> E
 }
 
 impl Observed {
-    fn new(keep_trace: bool) -> Self {
+    fn new(keep_trace: bool, initial_target: Vector2<f64>) -> Self {
         Self {
+            previous_target: initial_target,
             force: Vec::new(),
             track: Vec::new(),
             explorations: Vec::new(),
@@ -196,8 +220,10 @@ impl Observed {
         }
     }
 
-    /// New exploration records, judged against `truth` (the truth at the trace sample that
-    /// follows them, at most 0.1 ms later).
+    /// New exploration records, judged against `truth`: the truth at the first trace sample
+    /// after the control step that made them (at most 0.1 ms later; the plant's "finished"
+    /// needs a 50 ms dwell, so it does not flip in between), or the final truth for the step
+    /// that decided Finish.
     fn take_explorations(
         &mut self,
         log: &[ExplorationRecord],
@@ -205,7 +231,8 @@ impl Observed {
         finished: bool,
     ) {
         for r in log.iter().skip(self.seen) {
-            let p = point(r, truth, finished);
+            let p = point(r, self.previous_target, truth, finished);
+            self.previous_target = r.target;
             if p.decided {
                 self.confusion.add(p.finish, finished);
             }
@@ -244,6 +271,8 @@ fn failed(spec: &RunSpec, message: String) -> RunResult {
         time_to_finish_s: None,
         seated_at_s: None,
         final_target_error_mm: f64::NAN,
+        final_position_error_mm: f64::NAN,
+        max_target_jump_mm: 0.0,
         angle_error_deg: None,
         depth_error_mm: None,
         peak_force_n: f64::NAN,
@@ -275,7 +304,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
         trace_every_steps: every,
         trace_capacity: (spec.duration_s / TRACE_PERIOD_S) as usize + 2,
     };
-    let mut obs = Observed::new(spec.replica == 0);
+    let mut obs = Observed::new(spec.replica == 0, *controller.cartesian().target());
     let outcome = simulate_observed(
         &mut world,
         &mut controller,
@@ -310,7 +339,19 @@ pub fn run(spec: &RunSpec) -> RunResult {
         .belief()
         .and_then(|b| HoleFeatures::from_vector(b.mean()).ok())
         .map(|f| shape_error(&f, &truth.features));
-    let success = finished && truth.finished && fs.peak_n < 10.0;
+    // The peak over every plant step (the plant's episodes), not only the 0.1 ms samples.
+    let peak_n = record
+        .episodes
+        .iter()
+        .map(|e| e.peak_force_n)
+        .fold(fs.peak_n, f64::max);
+    let f_max = crate::build::task(&setting).map_or(10.0, |t| t.f_max());
+    let success = finished && truth.finished && peak_n < f_max;
+    let max_target_jump_mm = obs
+        .explorations
+        .iter()
+        .map(|p| p.target_jump_mm)
+        .fold(0.0, f64::max);
     RunResult {
         spec: spec.clone(),
         status: if finished {
@@ -324,9 +365,11 @@ pub fn run(spec: &RunSpec) -> RunResult {
         seated_at_s,
         final_target_error_mm: (controller.cartesian().target() - truth.features.target()).norm()
             * 1e3,
+        final_position_error_mm: (truth.x_end - truth.features.target()).norm() * 1e3,
+        max_target_jump_mm,
         angle_error_deg: shape.map(|s| deg(s.0)),
         depth_error_mm: shape.map(|s| s.1 * 1e3),
-        peak_force_n: fs.peak_n,
+        peak_force_n: peak_n,
         mean_contact_force_n: fs.mean_contact_n,
         collisions: cols.len() as u32,
         collision_peaks_n: cols.iter().map(|c| c.peak_n).collect(),
@@ -377,7 +420,14 @@ pub fn run_many(
                     // A bug in a component must not take the batch down with it.
                     let result =
                         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(spec)))
-                            .unwrap_or_else(|_| failed(spec, "the run panicked".into()));
+                            .unwrap_or_else(|payload| {
+                                let message = payload
+                                    .downcast_ref::<&str>()
+                                    .map(|s| (*s).to_owned())
+                                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                                    .unwrap_or_else(|| "unknown payload".into());
+                                failed(spec, format!("the run panicked: {message}"))
+                            });
                     let label = format!("{} #{}", spec.scenario, spec.index);
                     if let Ok(mut s) = slots.lock() {
                         s[i] = Some(result);

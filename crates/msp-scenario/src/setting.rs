@@ -1,20 +1,22 @@
 //! The numbers behind [`Setting`]: impedance, sliding-mode gains, plant step, contact
 //! stiffness, reference speed and desired force.
 //!
-//! The inner loop must track faster than the outer force loop closes. With the contact
-//! stiffness `k`, the force loop of (61) closes in about `B_d / (k + K_d)`; the sliding
-//! surface (64) in `1 / lambda`.
-//! - **Scaled** (the bulk of the matrix): the experiment impedance of 5.2.1
-//!   (`B_d = 101`: 1 ms at `k = 1e5` N/m) with `lambda = 2000` (0.5 ms), 2 us plant and
-//!   control steps. The ratio is 2; the step resolves `lambda` 250-fold.
+//! The inner loop must track faster than the outer force loop moves. With the contact
+//! stiffness `k` and the command tracked, the force loop of (61) is the second-order
+//! `M_d y'' + B_d y' + (k + K_d) y = ...`; the sliding surface (64) closes at `lambda`.
+//! - **Scaled** (the bulk of the matrix): the experiment impedance of 5.2.1 on a 1e5 N/m
+//!   contact: `omega_n = sqrt((k + K_d) / M_d) = 708` rad/s, damping ratio 0.36 (an
+//!   underdamped loop: a step of `F_d` overshoots by about 30 %, the 8.6 N peaks of the
+//!   report), with `lambda = 2000` at 2 us plant and control steps (`lambda dt = 0.004`).
 //! - **Paper** (5.1.1 as printed): `M_d = 1e-7`, `B_d = 5.05`, `K_d = 1500`, `lambda = 50000`
-//!   (20 us), at a 1 us step (`lambda dt = 0.05`) on the same 1e5 N/m contact. With
-//!   `M_d = 1e-7` the model (61) passes every change of the measured force straight into the
-//!   command's acceleration (`X_c'' = (F_d - F_e - B_d y' - K_d y) / M_d`), and the sliding
-//!   mode feeds that acceleration forward: at 1 us the tool chatters in contact (peaks above
-//!   100 N, thousands of safety retreats), at 0.1 us it is quiet but the stiff `K_d` holds the
-//!   seat force near the preload. The report shows this row as measured; it does not reach
-//!   the paper's bounds.
+//!   at a 1 us step (`lambda dt = 0.05`) on the same contact. The loop is overdamped with poles
+//!   at about `-(k + K_d) / B_d = -2e4` and `-B_d / M_d = -5e7` 1/s: the fast pole lies 1000x
+//!   beyond `lambda`. The model passes every change of the measured force straight into the
+//!   command's acceleration (`X_c'' = (F_e - F_d - B_d y' - K_d y) / M_d`), and the sliding mode
+//!   feeds that acceleration forward: at 1 us the tool chatters in contact (the report's
+//!   `sim-paper-values` rows: thousands of collisions, three of five runs diverge), at 0.1 us
+//!   it is quiet but the stiff `K_d` holds the seat force near the preload. The report shows
+//!   these rows as measured; they do not reach the paper's bounds.
 //! - **PaperLambda**: the paper's `lambda = 50000` with the experiment impedance, at 1 us:
 //!   the inner loop of (63)-(68) exactly as printed. 2x slower per simulated second than the
 //!   scaled setting.
@@ -72,9 +74,22 @@ impl ControlSetting {
         }
     }
 
-    /// The force loop's time constant `B_d / (k + K_d)` on the insertion axis, s.
-    pub fn force_loop_time_constant_s(&self) -> f64 {
-        self.impedance.b_d[0] / (self.contact_stiffness_n_m + self.impedance.k_d[0])
+    /// The magnitudes of the two poles of the force loop
+    /// `M_d s^2 + B_d s + (k + K_d)` on the insertion axis, slower first, 1/s (equal for an
+    /// underdamped loop: `omega_n`).
+    pub fn force_loop_poles(&self) -> (f64, f64) {
+        let (m, b) = (self.impedance.m_d[0], self.impedance.b_d[0]);
+        let k = self.contact_stiffness_n_m + self.impedance.k_d[0];
+        let disc = b * b - 4.0 * m * k;
+        if disc <= 0.0 {
+            let wn = (k / m).sqrt();
+            (wn, wn)
+        } else {
+            let r = disc.sqrt();
+            let slow = (b - r) / (2.0 * m);
+            let fast = (b + r) / (2.0 * m);
+            (slow, fast)
+        }
     }
 }
 
@@ -119,15 +134,25 @@ mod tests {
     fn the_inner_loop_is_faster_than_the_force_loop_and_resolved_by_the_step() {
         for s in [Setting::Scaled, Setting::Paper, Setting::PaperLambda] {
             let c = ControlSetting::of(s);
-            let inner = 1.0 / c.lambda;
+            let (slow, fast) = c.force_loop_poles();
+            assert!(slow <= fast);
             assert!(
-                c.force_loop_time_constant_s() >= 2.0 * inner,
-                "{s:?}: force loop {} s, inner {inner} s",
-                c.force_loop_time_constant_s()
+                c.lambda >= 2.0 * slow,
+                "{s:?}: lambda {} against the force loop's {slow} 1/s",
+                c.lambda
             );
             assert!(c.lambda * c.dt_s <= 0.05, "{s:?}: lambda dt");
             assert!(c.f_desired_n > 5.0 && c.f_desired_n < 10.0);
+            // Only the printed 5.1.1 impedance puts a pole far beyond lambda: the reason its
+            // rows chatter.
+            assert_eq!(
+                fast > 100.0 * c.lambda,
+                s == Setting::Paper,
+                "{s:?}: {fast}"
+            );
         }
+        let scaled = ControlSetting::of(Setting::Scaled).force_loop_poles();
+        assert!((scaled.0 - 708.2).abs() < 1.0, "omega_n {}", scaled.0);
         let p = ControlSetting::of(Setting::Paper);
         assert_eq!(ControlSetting::of(Setting::PaperLambda).lambda, 50_000.0);
         assert_eq!(p.lambda, 50_000.0, "the paper's own lambda (67)");

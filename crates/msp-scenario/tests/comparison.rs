@@ -1,7 +1,8 @@
 //! The method comparison of Fig. 20 as a test, on seeds of its own (neither the tuning nor
 //! the matrix's evaluation seeds): under the same platform motion, MSP + impedance finishes
 //! with the lowest contact force; MSP without the impedance model pushes far harder; variable
-//! impedance and spiral search, which have no perception, never decide Finish.
+//! impedance has no decision at all, and the spiral's hole detection (a drop past the first
+//! contact) never fires in the tapered hole, so neither decides Finish.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use msp_scenario::{Method, RunResult, RunSpec, Study, run_many};
@@ -59,7 +60,7 @@ fn fig20_ordering_on_held_out_seeds() {
     // Blue lowest, orange highest (Fig. 20): the impedance model is what keeps the force low.
     assert!(imp < vi && imp <= spiral, "{imp} vs {vi} / {spiral}");
     assert!(rigid > 2.0 * imp && rigid > 10.0, "{rigid} vs {imp}");
-    // Without perception there is no decision.
+    // Neither baseline decides here (see above).
     for m in [Method::VariableImpedance, Method::Spiral] {
         assert!(of(m).iter().all(|r| r.time_to_finish_s.is_none()), "{m:?}");
     }
