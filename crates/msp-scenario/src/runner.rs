@@ -452,3 +452,90 @@ pub fn run_many(
         .map(|(r, s)| r.unwrap_or_else(|| failed(s, "the worker running it stopped".into())))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msp_types::{Contact, DecisionRecord, Wall};
+
+    fn record(
+        t: f64,
+        trigger: Trigger,
+        target: Vector2<f64>,
+        estimate_b: Option<Vector2<f64>>,
+        finish: bool,
+        decided: bool,
+    ) -> ExplorationRecord {
+        let decision = if finish {
+            DecisionRecord::new(Decision::Finish, 0.9, 0.05, 0.05, 0.0)
+        } else {
+            DecisionRecord::new(Decision::Unfinish, 0.1, 0.8, 0.1, 0.0)
+        }
+        .unwrap();
+        ExplorationRecord {
+            t,
+            trigger,
+            x_end: target,
+            f_e: Vector2::new(-6.0, 0.0),
+            estimate: estimate_b.map(|b| [b[0] - 0.08, 0.01, b[0], b[1], b[0] - 0.08, -0.01]),
+            effective_sample_size: Some(100.0),
+            corrected: None,
+            target,
+            decision,
+            decided,
+        }
+    }
+
+    #[test]
+    fn explorations_are_judged_against_the_truth_of_their_moment() {
+        let truth = HoleFeatures::symmetric(Vector2::new(0.4, 0.0), 0.12, 0.08).unwrap();
+        let start = Vector2::new(0.3, 0.0);
+        let mut obs = Observed::new(false, start);
+        let b = Vector2::new(0.4, 0.0);
+        let log = [
+            // A touch: logged, not a decision.
+            record(
+                1.0,
+                Trigger::Touch(Contact::Wall(Wall::Ab)),
+                b + Vector2::new(0.0, 0.003),
+                Some(b + Vector2::new(0.0, 0.004)),
+                false,
+                false,
+            ),
+            // A settled Unfinish while the truth says unfinished.
+            record(1.1, Trigger::Settled(Contact::Seat), b, None, false, true),
+        ];
+        obs.take_explorations(&log, &truth, false);
+        // The same log again (the next trace sample) adds nothing.
+        obs.take_explorations(&log, &truth, false);
+        assert_eq!(obs.explorations.len(), 2);
+        let mut longer = log.to_vec();
+        // A settled Finish, judged at a later moment when the truth says finished.
+        longer.push(record(
+            2.0,
+            Trigger::Settled(Contact::Seat),
+            b,
+            Some(b),
+            true,
+            true,
+        ));
+        obs.take_explorations(&longer, &truth, true);
+        assert_eq!(
+            obs.confusion.rows(),
+            [[1, 0], [0, 1]],
+            "the touch is not a decision"
+        );
+        let p = &obs.explorations;
+        assert!((p[0].target_error_mm - 3.0).abs() < 1e-9);
+        assert!((p[0].raw_target_error_mm.unwrap() - 4.0).abs() < 1e-9);
+        assert!((p[0].target_jump_mm - (0.1f64.hypot(0.003) * 1e3)).abs() < 1e-9);
+        assert!((p[1].target_jump_mm - 3.0).abs() < 1e-9);
+        assert_eq!(
+            p[1].raw_target_error_mm, None,
+            "a failed update has no estimate"
+        );
+        assert_eq!(p[0].trigger, "touch");
+        assert!(p[2].finish && p[2].decided && p[2].truth_finished);
+        assert!(!p[1].truth_finished);
+    }
+}

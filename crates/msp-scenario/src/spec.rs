@@ -104,8 +104,12 @@ impl Method {
             spiral_pitch_mm: 1.0,
         };
         match self {
-            Method::MspImpedance | Method::MspRigid => Tuned {
+            Method::MspImpedance => Tuned {
                 approach_speed_mm_s: 20.0,
+                ..defaults
+            },
+            Method::MspRigid => Tuned {
+                approach_speed_mm_s: 60.0,
                 ..defaults
             },
             Method::VariableImpedance => Tuned {
