@@ -53,6 +53,46 @@ pub fn collisions(
     out
 }
 
+/// Prominence of a force peak, N: the force must fall this far below a peak (and rise this
+/// far above the trough after it) for the next maximum to count as another peak.
+pub const PEAK_PROMINENCE_N: f64 = 1.0;
+
+/// The peaks of a force trace above `threshold_n` with the given prominence: the "multiple
+/// peaks" of Fig. 20, which a held contact shows even when it never releases (so it is one
+/// collision). Non-finite samples are skipped. Returns the peak values in time order.
+pub fn force_peaks(
+    forces: impl IntoIterator<Item = f64>,
+    threshold_n: f64,
+    prominence_n: f64,
+) -> Vec<f64> {
+    let mut peaks = Vec::new();
+    // Rising: the highest value since the last trough; falling: the lowest since the peak.
+    let mut rising = false;
+    let mut extreme = 0.0f64;
+    for f in forces.into_iter().filter(|f| f.is_finite()) {
+        if rising {
+            if f > extreme {
+                extreme = f;
+            } else if f < extreme - prominence_n {
+                if extreme > threshold_n {
+                    peaks.push(extreme);
+                }
+                rising = false;
+                extreme = f;
+            }
+        } else if f < extreme {
+            extreme = f;
+        } else if f > extreme + prominence_n {
+            rising = true;
+            extreme = f;
+        }
+    }
+    if rising && extreme > threshold_n {
+        peaks.push(extreme);
+    }
+    peaks
+}
+
 /// Contact-force statistics of a trace of force magnitudes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ForceStats {
@@ -244,6 +284,25 @@ mod tests {
             collisions(f.iter().enumerate().map(|(i, &f)| (i as f64, f)), 2.0, 2.0).len(),
             3
         );
+    }
+
+    #[test]
+    fn force_peaks_count_oscillations_within_one_held_contact() {
+        // One contact that never releases but swings 4 -> 8 -> 5 -> 9 -> 6 N: one collision,
+        // two peaks; a ripple smaller than the prominence is not a peak.
+        let f = [0.0, 3.0, 8.0, 5.0, 5.5, 5.2, 9.0, 6.0, 6.3, 6.0];
+        assert_eq!(force_peaks(f, 2.0, 1.0), vec![8.0, 9.0]);
+        assert_eq!(
+            collisions(f.iter().enumerate().map(|(i, &f)| (i as f64, f)), 2.0, 1.0).len(),
+            1
+        );
+        // Peaks below the threshold are noise; a trace ending on a rise counts its last peak.
+        assert_eq!(
+            force_peaks([0.0, 1.8, 0.0, 1.9, 0.0], 2.0, 1.0),
+            Vec::<f64>::new()
+        );
+        assert_eq!(force_peaks([0.0, 3.0, f64::NAN, 4.0], 2.0, 1.0), vec![4.0]);
+        assert!(force_peaks([], 2.0, 1.0).is_empty());
     }
 
     #[test]

@@ -606,6 +606,7 @@ fn comparison(md: &mut String, runs: &[&RunResult]) {
     };
     let peak = |m: Method| median(by(m).iter().map(|r| r.peak_force_n));
     let cols = |m: Method| mean(by(m).iter().map(|r| f64::from(r.collisions)));
+    let peaks = |m: Method| mean(by(m).iter().map(|r| f64::from(r.force_peaks)));
     let (pi, pr, pv, ps) = (
         peak(Method::MspImpedance),
         peak(Method::MspRigid),
@@ -624,17 +625,25 @@ fn comparison(md: &mut String, runs: &[&RunResult]) {
         (Some(i), Some(v)) => Some(i <= v),
         _ => None,
     };
+    let fewer_peaks = match (
+        peaks(Method::MspImpedance),
+        peaks(Method::VariableImpedance),
+    ) {
+        (Some(i), Some(v)) => Some(i < v),
+        _ => None,
+    };
     md.push_str("Median peak contact force and mean collisions per method. An MSP run ends at its \
         Finish; variable impedance and spiral search, which do not decide here, run the whole \
-        duration, so their windows are longer.\n\n| method | median peak force (N) | mean collisions | success | ground truth seated |\n|---|---|---|---|---|\n");
+        duration, so their windows are longer.\n\n| method | median peak force (N) | mean collisions | mean force peaks | success | ground truth seated |\n|---|---|---|---|---|---|\n");
     for m in Method::ALL {
         let g = by(m);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} |",
             m.label(),
             fmt(peak(m), 2),
             fmt(cols(m), 1),
+            fmt(peaks(m), 1),
             pct(g.iter().filter(|r| r.success).count(), g.len()),
             pct(
                 g.iter().filter(|r| r.seated_at_s.is_some()).count(),
@@ -681,6 +690,18 @@ fn comparison(md: &mut String, runs: &[&RunResult]) {
                     fmt(cols(Method::VariableImpedance), 1)
                 ),
                 pass: fewer,
+            },
+            Check {
+                what: "MSP + impedance shows fewer force peaks than variable impedance (peaks \
+                       above 2 N, 1 N prominence)"
+                    .into(),
+                paper: "green has multiple peaks, blue none (Fig. 20)".into(),
+                ours: format!(
+                    "{} vs {}",
+                    fmt(peaks(Method::MspImpedance), 1),
+                    fmt(peaks(Method::VariableImpedance), 1)
+                ),
+                pass: fewer_peaks,
             },
         ],
     );

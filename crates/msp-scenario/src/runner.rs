@@ -14,7 +14,8 @@ use msp_types::{Decision, FeatureVector, HoleFeatures};
 
 use crate::build::{AnyController, build};
 use crate::metrics::{
-    COLLISION_OFF_N, COLLISION_ON_N, Confusion, collisions, force_stats, shape_error, tracking,
+    COLLISION_OFF_N, COLLISION_ON_N, Confusion, PEAK_PROMINENCE_N, collisions, force_peaks,
+    force_stats, shape_error, tracking,
 };
 use crate::setting::ControlSetting;
 use crate::spec::RunSpec;
@@ -117,6 +118,10 @@ pub struct RunResult {
     pub collisions: u32,
     /// Peak force of each collision, N.
     pub collision_peaks_n: Vec<f64>,
+    /// Force peaks above 2 N with 1 N prominence (several within one held contact count
+    /// separately: Fig. 20's "multiple peaks").
+    #[serde(default)]
+    pub force_peaks: u32,
     /// RMS of `|X_c - X|`, mm.
     #[serde(deserialize_with = "nan_if_null")]
     pub tracking_rms_mm: f64,
@@ -279,6 +284,7 @@ fn failed(spec: &RunSpec, message: String) -> RunResult {
         mean_contact_force_n: None,
         collisions: 0,
         collision_peaks_n: Vec::new(),
+        force_peaks: 0,
         tracking_rms_mm: f64::NAN,
         tracking_max_mm: f64::NAN,
         command_max_jump_mm: f64::NAN,
@@ -373,6 +379,12 @@ pub fn run(spec: &RunSpec) -> RunResult {
         mean_contact_force_n: fs.mean_contact_n,
         collisions: cols.len() as u32,
         collision_peaks_n: cols.iter().map(|c| c.peak_n).collect(),
+        force_peaks: force_peaks(
+            obs.force.iter().map(|s| s.1),
+            COLLISION_ON_N,
+            PEAK_PROMINENCE_N,
+        )
+        .len() as u32,
         tracking_rms_mm: tr.rms_m * 1e3,
         tracking_max_mm: tr.max_m * 1e3,
         command_max_jump_mm: tr.max_jump_m * 1e3,
