@@ -898,6 +898,21 @@ fn error_label(s: &RunSpec) -> String {
     format!("{:+} mm", s.initial_error_mm)
 }
 
+/// A grouped bar chart with one dashed reference line, as SVG.
+fn bar_svg(
+    title: &str,
+    y_label: &str,
+    categories: Vec<String>,
+    groups: Vec<BarGroup>,
+    (value, label): (f64, &str),
+) -> String {
+    groups
+        .into_iter()
+        .fold(BarChart::new(title, y_label, categories), BarChart::group)
+        .reference(value, label)
+        .to_svg()
+}
+
 fn plots(results: &[RunResult]) -> Vec<(String, String)> {
     let mut out = Vec::new();
     let sim = |s: &RunSpec| s.study == Study::Simulation && s.setting == Setting::Scaled;
@@ -1021,36 +1036,33 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
             .collect();
         let groups = [ErrorAxis::Lateral, ErrorAxis::Depth]
             .iter()
-            .map(|&a| BarGroup {
-                name: format!("10 mm {}", axis(a)),
-                values: variants
-                    .iter()
-                    .map(|&(m, i)| {
-                        median(
-                            abl.iter()
-                                .filter(|r| {
-                                    r.spec.mac == m && r.spec.itc == i && r.spec.error_axis == a
-                                })
-                                .map(|r| r.final_target_error_mm),
-                        )
-                        .unwrap_or(f64::NAN)
-                    })
-                    .collect(),
-                errors: None,
+            .map(|&a| {
+                BarGroup::new(
+                    format!("10 mm {}", axis(a)),
+                    variants
+                        .iter()
+                        .map(|&(m, i)| {
+                            median(
+                                abl.iter()
+                                    .filter(|r| {
+                                        r.spec.mac == m && r.spec.itc == i && r.spec.error_axis == a
+                                    })
+                                    .map(|r| r.final_target_error_mm),
+                            )
+                            .unwrap_or(f64::NAN)
+                        })
+                        .collect(),
+                )
             })
             .collect();
-        let chart = BarChart {
-            title: "Median final target error, corrections on and off".into(),
-            y_label: "|X_e - B| (mm)".into(),
-            x_label: String::new(),
+        let svg = bar_svg(
+            "Median final target error, corrections on and off",
+            "|X_e - B| (mm)",
             categories,
             groups,
-            references: vec![crate::plot::Reference {
-                value: 1.0,
-                label: "1 mm".into(),
-            }],
-        };
-        out.push(("fig11b_corrections.svg".to_owned(), chart.to_svg()));
+            (1.0, "1 mm"),
+        );
+        out.push(("fig11b_corrections.svg".to_owned(), svg));
     }
     // Figs. 12 and 18: confusion matrices.
     for (file, study, title) in [
@@ -1070,17 +1082,16 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
             continue;
         }
         let rows = c.rows();
-        let m = Matrix {
-            title: title.into(),
-            row_label: "decided".into(),
-            col_label: "ground truth".into(),
-            rows: vec!["Finish".into(), "Unfinish".into()],
-            cols: vec!["finished".into(), "unfinished".into()],
-            cells: rows
-                .iter()
+        let m = Matrix::new(
+            title,
+            "decided",
+            "ground truth",
+            ["Finish", "Unfinish"],
+            ["finished", "unfinished"],
+            rows.iter()
                 .map(|r| r.iter().map(|&v| f64::from(v)).collect())
                 .collect(),
-        };
+        );
         out.push((file.to_owned(), m.to_svg()));
     }
     // Figs. 13 and 14: contact force and tracking error over time (lateral errors).
@@ -1150,45 +1161,31 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
         let groups = |pick: &dyn Fn(&RunResult) -> Vec<f64>| -> Vec<BarGroup> {
             [1u8, 2]
                 .iter()
-                .map(|&wp| BarGroup {
-                    name: format!("workpiece {wp}"),
-                    values: per(wp, pick),
-                    errors: None,
-                })
+                .map(|&wp| BarGroup::new(format!("workpiece {wp}"), per(wp, pick)))
                 .collect()
         };
         out.push((
             "fig19a_force_per_collision.svg".to_owned(),
-            BarChart {
-                title: "Mean peak force per collision, per platform condition".into(),
-                y_label: "force (N)".into(),
-                x_label: String::new(),
-                categories: cells
+            bar_svg(
+                "Mean peak force per collision, per platform condition",
+                "force (N)",
+                cells
                     .iter()
                     .map(|(a, f)| format!("{a} mm {f} Hz"))
                     .collect(),
-                groups: groups(&|r| r.collision_peaks_n.clone()),
-                references: vec![crate::plot::Reference {
-                    value: 10.0,
-                    label: "10 N".into(),
-                }],
-            }
-            .to_svg(),
+                groups(&|r| r.collision_peaks_n.clone()),
+                (10.0, "10 N"),
+            ),
         ));
         out.push((
             "fig19b_collisions.svg".to_owned(),
-            BarChart {
-                title: "Collisions per insertion, per platform condition".into(),
-                y_label: "collisions (> 2 N)".into(),
-                x_label: String::new(),
+            bar_svg(
+                "Collisions per insertion, per platform condition",
+                "collisions (> 2 N)",
                 categories,
-                groups: groups(&|r| vec![f64::from(r.collisions)]),
-                references: vec![crate::plot::Reference {
-                    value: 15.0,
-                    label: "15 (paper)".into(),
-                }],
-            }
-            .to_svg(),
+                groups(&|r| vec![f64::from(r.collisions)]),
+                (15.0, "15 (paper)"),
+            ),
         ));
     }
     // Fig. 20: the methods under the same dynamic effect.
@@ -1228,36 +1225,31 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
         amps.dedup();
         let groups = Method::ALL
             .iter()
-            .map(|&m| BarGroup {
-                name: m.label().into(),
-                values: amps
-                    .iter()
-                    .map(|&a| {
-                        median(
-                            cmp.iter()
-                                .filter(|r| r.spec.method == m && r.spec.amplitude_mm == a)
-                                .map(|r| r.peak_force_n),
-                        )
-                        .unwrap_or(f64::NAN)
-                    })
-                    .collect(),
-                errors: None,
+            .map(|&m| {
+                BarGroup::new(
+                    m.label(),
+                    amps.iter()
+                        .map(|&a| {
+                            median(
+                                cmp.iter()
+                                    .filter(|r| r.spec.method == m && r.spec.amplitude_mm == a)
+                                    .map(|r| r.peak_force_n),
+                            )
+                            .unwrap_or(f64::NAN)
+                        })
+                        .collect(),
+                )
             })
             .collect();
         out.push((
             "fig20b_methods_peak_force.svg".to_owned(),
-            BarChart {
-                title: "Median peak contact force per method and platform amplitude".into(),
-                y_label: "peak force (N)".into(),
-                x_label: String::new(),
-                categories: amps.iter().map(|a| format!("A = {a} mm")).collect(),
+            bar_svg(
+                "Median peak contact force per method and platform amplitude",
+                "peak force (N)",
+                amps.iter().map(|a| format!("A = {a} mm")).collect(),
                 groups,
-                references: vec![crate::plot::Reference {
-                    value: 10.0,
-                    label: "F_max".into(),
-                }],
-            }
-            .to_svg(),
+                (10.0, "F_max"),
+            ),
         ));
     }
     out

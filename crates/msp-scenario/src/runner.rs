@@ -154,10 +154,11 @@ const TRACE_PERIOD_S: f64 = 1e-4;
 /// The kept trace: one point per 5 ms.
 const KEEP_EVERY: usize = 50;
 
+/// What the runner logs beside the plant's own trace: the controller's command `X_c` at each
+/// trace sample (the trace holds time, force and the end position), and the explorations.
 struct Observed {
     previous_target: Vector2<f64>,
-    force: Vec<(f64, f64)>,
-    track: Vec<(Vector2<f64>, Vector2<f64>)>,
+    command: Vec<Vector2<f64>>,
     explorations: Vec<ExplorationPoint>,
     confusion: Confusion,
     seen: usize,
@@ -213,15 +214,22 @@ fn point(
 }
 
 impl Observed {
-    fn new(keep_trace: bool, initial_target: Vector2<f64>) -> Self {
+    fn new(keep_trace: bool, initial_target: Vector2<f64>, samples: usize) -> Self {
         Self {
             previous_target: initial_target,
-            force: Vec::new(),
-            track: Vec::new(),
+            command: Vec::with_capacity(samples),
             explorations: Vec::new(),
             confusion: Confusion::default(),
             seen: 0,
-            trace: keep_trace.then(RunTrace::default),
+            trace: keep_trace.then(|| {
+                let n = samples / KEEP_EVERY + 1;
+                RunTrace {
+                    t_s: Vec::with_capacity(n),
+                    force_n: Vec::with_capacity(n),
+                    tracking_mm: Vec::with_capacity(n),
+                    target_error_mm: Vec::with_capacity(n),
+                }
+            }),
         }
     }
 
@@ -248,16 +256,14 @@ impl Observed {
 
     fn observe(&mut self, world: &World<Arm4, 4>, c: &AnyController) {
         let truth = world.truth();
-        let force = truth.contact_force.norm();
-        self.force.push((truth.t, force));
         let xc = c.command_position();
-        self.track.push((xc, truth.x_end));
+        self.command.push(xc);
         self.take_explorations(c.log(), &truth.features, truth.finished);
         if let Some(trace) = &mut self.trace
-            && self.force.len() % KEEP_EVERY == 1
+            && self.command.len() % KEEP_EVERY == 1
         {
             trace.t_s.push(truth.t);
-            trace.force_n.push(force);
+            trace.force_n.push(truth.contact_force.norm());
             trace.tracking_mm.push((xc - truth.x_end).norm() * 1e3);
             trace
                 .target_error_mm
@@ -310,7 +316,11 @@ pub fn run(spec: &RunSpec) -> RunResult {
         trace_every_steps: every,
         trace_capacity: (spec.duration_s / TRACE_PERIOD_S) as usize + 2,
     };
-    let mut obs = Observed::new(spec.replica == 0, *controller.cartesian().target());
+    let mut obs = Observed::new(
+        spec.replica == 0,
+        *controller.cartesian().target(),
+        options.trace_capacity,
+    );
     let outcome = simulate_observed(
         &mut world,
         &mut controller,
@@ -332,9 +342,20 @@ pub fn run(spec: &RunSpec) -> RunResult {
     let finished = record.stop == StopReason::Finished;
     let truth = &record.truth;
     let false_finish = finished && !truth.finished;
-    let fs = force_stats(obs.force.iter().map(|s| s.1));
-    let cols = collisions(obs.force.iter().copied(), COLLISION_ON_N, COLLISION_OFF_N);
-    let tr = tracking(obs.track.iter().copied());
+    // The observer ran once per trace sample, so `command[i]` belongs to `trace[i]`.
+    let force = || record.trace.iter().map(|s| s.force.norm());
+    let fs = force_stats(force());
+    let cols = collisions(
+        record.trace.iter().map(|s| (s.t, s.force.norm())),
+        COLLISION_ON_N,
+        COLLISION_OFF_N,
+    );
+    let tr = tracking(
+        obs.command
+            .iter()
+            .copied()
+            .zip(record.trace.iter().map(|s| s.x_end)),
+    );
     let seated_at_s = record
         .trace
         .iter()
@@ -351,7 +372,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
         .iter()
         .map(|e| e.peak_force_n)
         .fold(fs.peak_n, f64::max);
-    let f_max = crate::build::task(&setting).map_or(10.0, |t| t.f_max());
+    let f_max = world.task().f_max();
     let success = finished && truth.finished && peak_n < f_max;
     let max_target_jump_mm = obs
         .explorations
@@ -379,12 +400,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
         mean_contact_force_n: fs.mean_contact_n,
         collisions: cols.len() as u32,
         collision_peaks_n: cols.iter().map(|c| c.peak_n).collect(),
-        force_peaks: force_peaks(
-            obs.force.iter().map(|s| s.1),
-            COLLISION_ON_N,
-            PEAK_PROMINENCE_N,
-        )
-        .len() as u32,
+        force_peaks: force_peaks(force(), COLLISION_ON_N, PEAK_PROMINENCE_N).len() as u32,
         tracking_rms_mm: tr.rms_m * 1e3,
         tracking_max_mm: tr.max_m * 1e3,
         command_max_jump_mm: tr.max_jump_m * 1e3,
@@ -502,7 +518,7 @@ mod tests {
     fn explorations_are_judged_against_the_truth_of_their_moment() {
         let truth = HoleFeatures::symmetric(Vector2::new(0.4, 0.0), 0.12, 0.08).unwrap();
         let start = Vector2::new(0.3, 0.0);
-        let mut obs = Observed::new(false, start);
+        let mut obs = Observed::new(false, start, 0);
         let b = Vector2::new(0.4, 0.0);
         let log = [
             // A touch: logged, not a decision.
