@@ -3,6 +3,8 @@
 
 #![allow(unsafe_code, clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+use common::Stage;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -11,9 +13,9 @@ use msp_control::{
     PliabilityModel,
 };
 use msp_types::{
-    Controller, FeatureBelief, HoleFeatures, Robot, SensorFrame, TaskSpec, Wall, WallClassifier,
+    Controller, FeatureBelief, HoleFeatures, SensorFrame, TaskSpec, Wall, WallClassifier,
 };
-use nalgebra::{Matrix2, Vector2, Vector6};
+use nalgebra::{Vector2, Vector6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -35,20 +37,6 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-#[derive(Clone)]
-struct Stage;
-impl Robot<2, 2> for Stage {
-    fn end_position(&self, q: &Vector2<f64>) -> Vector2<f64> {
-        *q
-    }
-    fn jacobian(&self, _q: &Vector2<f64>) -> Matrix2<f64> {
-        Matrix2::identity()
-    }
-    fn jacobian_dot(&self, _q: &Vector2<f64>, _qd: &Vector2<f64>) -> Matrix2<f64> {
-        Matrix2::zeros()
-    }
-}
 
 #[test]
 fn the_msp_loop_allocates_nothing_per_step_after_warm_up() {

@@ -3,32 +3,19 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+use common::Stage;
 use msp_control::{
     CartesianController, Compliance, ImpedanceParams, InnerLoop, MspConfig, MspController,
     PliabilityModel, Trigger,
 };
 use msp_types::{
-    Contact, Controller, Decision, FeatureBelief, HoleFeatures, Robot, SensorFrame, TaskSpec, Wall,
+    Contact, Controller, Decision, FeatureBelief, HoleFeatures, SensorFrame, TaskSpec, Wall,
     WallClassifier,
 };
-use nalgebra::{Matrix2, Vector2, Vector6};
+use nalgebra::{Vector2, Vector6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-/// A Cartesian stage: the end is the joint vector.
-#[derive(Clone)]
-struct Stage;
-impl Robot<2, 2> for Stage {
-    fn end_position(&self, q: &Vector2<f64>) -> Vector2<f64> {
-        *q
-    }
-    fn jacobian(&self, _q: &Vector2<f64>) -> Matrix2<f64> {
-        Matrix2::identity()
-    }
-    fn jacobian_dot(&self, _q: &Vector2<f64>, _qd: &Vector2<f64>) -> Matrix2<f64> {
-        Matrix2::zeros()
-    }
-}
 
 const DT: f64 = 1e-3;
 
