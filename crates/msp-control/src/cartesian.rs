@@ -5,6 +5,7 @@ use nalgebra::SVector;
 
 use msp_types::{Command, Controller, Robot, SensorFrame};
 
+use crate::approach::GuardedApproach;
 use crate::error::{ControlError, Result};
 use crate::pliability::{CartesianReference, PliabilityModel, ReferenceFilter};
 use crate::sliding::{SlidingMode, SlidingState};
@@ -41,6 +42,7 @@ pub struct CartesianController<R, const N: usize, const D: usize> {
     f_desired: SVector<f64, D>,
     command: CartesianReference<D>,
     sliding: Option<SlidingState<D>>,
+    approach: Option<GuardedApproach>,
 }
 
 impl<R: Robot<N, D>, const N: usize, const D: usize> CartesianController<R, N, D> {
@@ -66,7 +68,48 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> CartesianController<R, N, D
             f_desired,
             command: CartesianReference::at_rest(target),
             sliding: None,
+            approach: None,
         })
+    }
+
+    /// The same controller with a guarded approach: the target's speed limit is the
+    /// approach's (fast before its guard depth, slow after it or once in contact), set every
+    /// control period from the depth of the last command `X_c` (where the tool is heading).
+    pub fn with_approach(mut self, approach: GuardedApproach) -> Self {
+        self.approach = Some(approach);
+        self
+    }
+
+    /// The guarded approach, if any.
+    pub fn approach(&self) -> Option<&GuardedApproach> {
+        self.approach.as_ref()
+    }
+
+    /// The guarded approach, if any, to move its guard.
+    pub fn approach_mut(&mut self) -> Option<&mut GuardedApproach> {
+        self.approach.as_mut()
+    }
+
+    /// The reference filter that smooths the target.
+    pub fn reference(&self) -> &ReferenceFilter<D> {
+        match &self.compliance {
+            Compliance::Impedance(m) => m.reference(),
+            Compliance::Rigid(f) => f,
+            Compliance::Variable(v) => v.model().reference(),
+        }
+    }
+
+    /// Changes the target's speed limit (see [`ReferenceFilter::set_max_speed`]); with a
+    /// guarded approach the next control period sets its own.
+    ///
+    /// # Errors
+    /// When `max_speed` is not positive.
+    pub fn set_max_speed(&mut self, max_speed: f64) -> Result<()> {
+        match &mut self.compliance {
+            Compliance::Impedance(m) => m.set_max_speed(max_speed),
+            Compliance::Rigid(f) => f.set_max_speed(max_speed),
+            Compliance::Variable(v) => v.set_max_speed(max_speed),
+        }
     }
 
     /// The robot model the controller was built with.
@@ -134,6 +177,17 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> CartesianController<R, N, D
     /// A non-finite reading, or a singular Jacobian.
     pub fn compute(&mut self, frame: &SensorFrame<N, D>) -> Result<Command<N, D>> {
         frame.validate()?;
+        // The approach reads the command's depth: the tool tracks `X_c`, which in free space
+        // leads the smoothed target by `F_d / K_d` (the pliability model pushes for its force).
+        let depth = self.command.x[0];
+        if let Some(speed) = self
+            .approach
+            .as_mut()
+            .map(|a| a.speed(depth, frame.f_e.norm()))
+            && speed != self.reference().max_speed()
+        {
+            self.set_max_speed(speed)?;
+        }
         self.command = match &mut self.compliance {
             Compliance::Impedance(m) => *m.step(&self.target, &frame.f_e, &self.f_desired)?,
             Compliance::Rigid(f) => *f.step(&self.target),

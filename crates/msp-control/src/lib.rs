@@ -19,6 +19,7 @@
 //! # Ok::<(), msp_control::ControlError>(())
 //! ```
 
+pub mod approach;
 pub mod cartesian;
 pub mod error;
 pub mod pliability;
@@ -30,13 +31,16 @@ pub mod strategy;
 mod test_stage;
 pub mod variable;
 
+pub use approach::{ApproachConfig, GuardedApproach, first_contact_depth, guard_depth};
 pub use cartesian::{CartesianController, Compliance, InnerLoop};
 pub use error::{ControlError, Result};
 pub use pliability::{CartesianReference, ImpedanceParams, PliabilityModel, ReferenceFilter};
 pub use second_order::SecondOrder;
 pub use sliding::{ContactCompensation, SlidingMode, SlidingModeGains, SlidingState};
 pub use spiral::{SpiralParams, SpiralPhase, SpiralSearch};
-pub use strategy::{ExplorationConfig, ExplorationRecord, MspConfig, MspController, Trigger};
+pub use strategy::{
+    CorrectionPlacement, ExplorationConfig, ExplorationRecord, MspConfig, MspController, Trigger,
+};
 pub use variable::{VariableImpedance, VariableImpedanceParams};
 
 /// The README's example, run as a doctest.

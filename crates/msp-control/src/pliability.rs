@@ -122,6 +122,15 @@ impl<const D: usize> ReferenceFilter<D> {
     /// # Errors
     /// When `max_speed` is not positive (infinity is allowed).
     pub fn with_max_speed(mut self, max_speed: f64) -> Result<Self> {
+        self.set_max_speed(max_speed)?;
+        Ok(self)
+    }
+
+    /// Changes the speed limit of the goal from the next step on, m/s (the guarded approach).
+    ///
+    /// # Errors
+    /// When `max_speed` is not positive (infinity is allowed); the old limit is kept.
+    pub fn set_max_speed(&mut self, max_speed: f64) -> Result<()> {
         if max_speed.is_nan() || max_speed <= 0.0 {
             return Err(crate::ControlError::Config {
                 field: "reference.max_speed".into(),
@@ -130,7 +139,17 @@ impl<const D: usize> ReferenceFilter<D> {
             });
         }
         self.max_speed = max_speed;
-        Ok(self)
+        Ok(())
+    }
+
+    /// The speed limit of the goal, m/s.
+    pub fn max_speed(&self) -> f64 {
+        self.max_speed
+    }
+
+    /// The goal `x_g`: the rate-limited point the filter chases (it leads the reference).
+    pub fn goal(&self) -> &SVector<f64, D> {
+        &self.goal
     }
 
     /// Restarts at rest at `x0`.
@@ -214,6 +233,19 @@ impl<const D: usize> PliabilityModel<D> {
     pub fn with_max_speed(mut self, max_speed: f64) -> Result<Self> {
         self.reference = self.reference.with_max_speed(max_speed)?;
         Ok(self)
+    }
+
+    /// The reference filter that smooths the target.
+    pub fn reference(&self) -> &ReferenceFilter<D> {
+        &self.reference
+    }
+
+    /// Changes the target's speed limit (see [`ReferenceFilter::set_max_speed`]).
+    ///
+    /// # Errors
+    /// When `max_speed` is not positive.
+    pub fn set_max_speed(&mut self, max_speed: f64) -> Result<()> {
+        self.reference.set_max_speed(max_speed)
     }
 
     /// The impedance parameters.

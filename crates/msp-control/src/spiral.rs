@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use msp_types::{Command, Controller, Decision, Robot, SensorFrame, TaskSpec};
 
+use crate::approach::GuardedApproach;
 use crate::cartesian::CartesianController;
 use crate::error::{ControlError, Result, check_config};
 
@@ -117,6 +118,9 @@ pub struct SpiralSearch<R, const N: usize> {
     task: TaskSpec,
     phase: SpiralPhase,
     start: Option<(f64, SVector<f64, 2>)>,
+    /// The approach's target depth and the time it was advanced to, m and s.
+    carrot: Option<(f64, f64)>,
+    approach: Option<GuardedApproach>,
 }
 
 impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
@@ -137,7 +141,16 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
             task,
             phase: SpiralPhase::Approach,
             start: None,
+            carrot: None,
+            approach: None,
         })
+    }
+
+    /// The same search with a guarded approach: the approach's target advances at the
+    /// approach's free speed until its guard depth (or a contact), then at its contact speed.
+    pub fn with_approach(mut self, approach: GuardedApproach) -> Self {
+        self.approach = Some(approach);
+        self
     }
 
     /// The current phase.
@@ -169,10 +182,15 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
                     };
                     return frame.x_end;
                 }
-                SVector::<f64, 2>::new(
-                    x_start[0] + p.approach_speed * (frame.t - t_start),
-                    x_start[1],
-                )
+                let (depth, t) = *self.carrot.get_or_insert((x_start[0], t_start));
+                let heading = self.inner.command().x[0].max(depth);
+                let speed = match &mut self.approach {
+                    Some(a) => a.speed(heading, force),
+                    None => p.approach_speed,
+                };
+                let depth = depth + speed * (frame.t - t).max(0.0);
+                self.carrot = Some((depth, frame.t));
+                SVector::<f64, 2>::new(depth, x_start[1])
             }
             SpiralPhase::Search {
                 surface_depth,

@@ -42,8 +42,16 @@ pub struct ExplorationConfig {
     pub contact_on_n: f64,
     /// Force magnitude below which an episode ends, N (hysteresis, below `contact_on_n`).
     pub contact_off_n: f64,
-    /// Largest change of the force over `settle_s` that counts as settled, N.
+    /// Largest change of the filtered axial force over `settle_s` that counts as settled, N
+    /// (the absolute part of the tolerance; see `settle_relative`).
     pub settle_tolerance_n: f64,
+    /// Relative part of the settling tolerance: the filtered axial force has settled while it
+    /// stays within `max(settle_tolerance_n, settle_relative |F_ref|)` of its value `F_ref`
+    /// at the start of the window.
+    pub settle_relative: f64,
+    /// Time constant of the first-order low-pass filter on the measured force that the
+    /// settling test, the preload test and the settled exploration read, s (0: no filter).
+    pub force_filter_s: f64,
     /// How long the force must stay settled before the exploration is taken, s.
     pub settle_s: f64,
     /// How long after the onset of a contact its first touch exploration is taken (past the
@@ -62,15 +70,17 @@ pub struct ExplorationConfig {
 }
 
 impl Default for ExplorationConfig {
-    /// 2 N on, 1 N off, settled within 0.5 N for 50 ms (the plant's ground-truth dwell, so a
-    /// decision is judged on the same footing), first touch 5 ms after onset, 0.5 mm between
-    /// explorations in one contact, at rest below 2 mm/s, stall after 0.2 s, at least 20 ms
-    /// between explorations.
+    /// 2 N on, 1 N off, the axial force (low-passed with a 5 ms time constant) settled within
+    /// 0.3 N or 10 % for 50 ms (the plant's ground-truth dwell, so a decision is judged on the
+    /// same footing), first touch 5 ms after onset, 0.5 mm between explorations in one
+    /// contact, at rest below 2 mm/s, stall after 0.2 s, at least 20 ms between explorations.
     fn default() -> Self {
         Self {
             contact_on_n: 2.0,
             contact_off_n: 1.0,
-            settle_tolerance_n: 0.5,
+            settle_tolerance_n: 0.3,
+            settle_relative: 0.1,
+            force_filter_s: 0.005,
             settle_s: 0.05,
             touch_delay_s: 0.005,
             min_move_m: 5e-4,
@@ -102,6 +112,18 @@ impl ExplorationConfig {
             0.0,
             true,
         )?;
+        check_config(
+            "exploration.settle_relative",
+            self.settle_relative,
+            0.0,
+            false,
+        )?;
+        check_config(
+            "exploration.force_filter_s",
+            self.force_filter_s,
+            0.0,
+            false,
+        )?;
         check_config("exploration.settle_s", self.settle_s, 0.0, false)?;
         check_config("exploration.touch_delay_s", self.touch_delay_s, 0.0, false)?;
         check_config("exploration.min_move_m", self.min_move_m, 0.0, false)?;
@@ -117,6 +139,20 @@ impl ExplorationConfig {
     }
 }
 
+/// Where the corrections (16)-(45) act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CorrectionPlacement {
+    /// On the commanded target only: the controller aims at the corrected `X_e^t` (45), the
+    /// filter's next prior is its own refit (13)-(15). A consistent Bayesian recursion (the
+    /// default; `docs/equations.md` says why).
+    #[default]
+    Target,
+    /// As the paper prints (44): the corrected `mu_z^t` is also the next prior, so every
+    /// correction feeds back into the filter.
+    Prior,
+}
+
 /// Every setting of the MSP strategy.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -127,6 +163,8 @@ pub struct MspConfig {
     pub corrector: CorrectorConfig,
     /// The fusion decision (46)-(56).
     pub decision: DecisionConfig,
+    /// Where the corrections act: the commanded target (default) or also the next prior.
+    pub placement: CorrectionPlacement,
     /// When explorations happen.
     pub exploration: ExplorationConfig,
     /// Factor on the covariance when an update fails and the previous estimate is kept.
@@ -147,6 +185,7 @@ impl Default for MspConfig {
             estimator: EstimatorConfig::default(),
             corrector: CorrectorConfig::default(),
             decision: DecisionConfig::default(),
+            placement: CorrectionPlacement::Target,
             exploration: ExplorationConfig::default(),
             failure_widening: 2.0,
             max_std_m: 0.02,
@@ -210,6 +249,8 @@ enum Episode {
         onset_velocity: Vector2<f64>,
         peak: Sample,
         reference: Sample,
+        /// The filtered axial force at `reference`, N.
+        reference_axial_n: f64,
         explored_at: Option<Vector2<f64>>,
         /// Whether a settled exploration was taken in this settling window, and whether its
         /// force was inside (F_preload, F_max) then.
@@ -248,6 +289,9 @@ pub struct MspController<R, G, const N: usize> {
     rng: G,
     belief: FeatureBelief,
     episode: Episode,
+    /// The measured force through the first-order low-pass of `force_filter_s`, N.
+    filtered_force: Vector2<f64>,
+    last_force_t: Option<f64>,
     last_vision: Option<f64>,
     last_exploration_t: Option<f64>,
     in_range_since: Option<f64>,
@@ -296,7 +340,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         inner.set_target(*prior.target())?;
         inner.set_desired_force(Vector2::new(-task.f_desired(), 0.0))?;
         let log = Vec::with_capacity(config.log_capacity);
-        Ok(Self {
+        let mut msp = Self {
             inner,
             estimator,
             corrector,
@@ -306,6 +350,8 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             rng,
             belief: initial,
             episode: Episode::Free { still_since: None },
+            filtered_force: Vector2::zeros(),
+            last_force_t: None,
             last_vision: None,
             last_exploration_t: None,
             in_range_since: None,
@@ -315,7 +361,9 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             explorations: 0,
             failures: 0,
             retreats: 0,
-        })
+        };
+        msp.move_guard();
+        Ok(msp)
     }
 
     /// The current belief over the features (the next prior).
@@ -353,6 +401,9 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         let c = self.config.exploration;
         let force = frame.f_e.norm();
         let sample = Sample::of(frame);
+        let filtered = self.filtered_force;
+        // The axial force: the push back out of the hole along the insertion axis (axis 0).
+        let axial = -filtered[0];
         // A settled contact with a force inside (F_preload, F_max) waits until the force has
         // held there for the settling time, as the ground truth's "finished" does, so a
         // decision is never taken on a force still rising through the preload.
@@ -366,6 +417,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                         onset_velocity: frame.xd_end,
                         peak: sample,
                         reference: sample,
+                        reference_axial_n: axial,
                         explored_at: None,
                         settled_explored: None,
                     };
@@ -389,6 +441,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 reference,
                 explored_at,
                 settled_explored,
+                ..
             } => {
                 let approach = *onset_velocity;
                 if force < c.contact_off_n {
@@ -403,11 +456,6 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 if force > peak.f_e.norm() {
                     *peak = sample;
                 }
-                let moving = frame.xd_end.norm() >= c.still_speed;
-                if moving || (frame.f_e - reference.f_e).norm() > c.settle_tolerance_n {
-                    *reference = sample;
-                    *settled_explored = None;
-                }
                 let contact = frame.contact?;
                 // A settled contact: the only exploration that may decide Finish.
                 let held = !in_range || in_range_for >= c.settle_s;
@@ -420,7 +468,13 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 if due && frame.t - reference.t >= c.settle_s && held {
                     *settled_explored = Some(in_range);
                     *explored_at = Some(frame.x_end);
-                    return Some((sample, Trigger::Settled(contact), approach));
+                    // The settled force is the filtered one (a noisy sensor's single sample
+                    // says less about a steady contact than its recent mean).
+                    let settled = Sample {
+                        f_e: filtered,
+                        ..sample
+                    };
+                    return Some((settled, Trigger::Settled(contact), approach));
                 }
                 // A touch: the first once past the impact transient, then one per `min_move_m`
                 // of travel along the contact (a sliding contact keeps informing the estimate).
@@ -433,6 +487,31 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                     return Some((sample, Trigger::Touch(contact), approach));
                 }
                 None
+            }
+        }
+    }
+
+    /// Restarts the settling window of a contact whenever the end moves or the filtered axial
+    /// force leaves its tolerance; runs every control period (explorations may be held back by
+    /// `min_interval_s`, the settling clock is not).
+    fn track_settling(&mut self, frame: &SensorFrame<N, 2>) {
+        let c = self.config.exploration;
+        let axial = -self.filtered_force[0];
+        if let Episode::Contact {
+            reference,
+            reference_axial_n,
+            settled_explored,
+            ..
+        } = &mut self.episode
+        {
+            let moving = frame.xd_end.norm() >= c.still_speed;
+            let tolerance = c
+                .settle_tolerance_n
+                .max(c.settle_relative * reference_axial_n.abs());
+            if moving || (axial - *reference_axial_n).abs() > tolerance {
+                *reference = Sample::of(frame);
+                *reference_axial_n = axial;
+                *settled_explored = None;
             }
         }
     }
@@ -474,7 +553,12 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         };
         match (&estimate, &correction) {
             (Some(e), Some(c)) => {
-                self.belief = FeatureBelief::new(c.mean(), *e.belief.covariance())?;
+                self.belief = match self.config.placement {
+                    CorrectionPlacement::Target => e.belief,
+                    CorrectionPlacement::Prior => {
+                        FeatureBelief::new(c.mean(), *e.belief.covariance())?
+                    }
+                };
                 self.inner.set_target(c.target())?;
             }
             _ => {
@@ -487,8 +571,19 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 self.belief = FeatureBelief::new(*self.belief.mean(), widened)?;
             }
         }
+        self.move_guard();
         let target = *self.inner.target();
-        let error = sample.x_end - target;
+        // The position evidence of the decision: the end against the estimated target. With
+        // the corrections on the commanded target only, that is the filter's own estimate
+        // (rule 1's push past it steers the tool; it is no evidence of where `B` is); as
+        // printed, the corrected target.
+        let estimated = match self.config.placement {
+            CorrectionPlacement::Target => {
+                Vector2::new(self.belief.mean()[2], self.belief.mean()[3])
+            }
+            CorrectionPlacement::Prior => target,
+        };
+        let error = sample.x_end - estimated;
         let force =
             ForceReading::from_vectors(sample.f_e.as_slice(), &[1.0, 0.0]).map_err(|e| {
                 ControlError::Component {
@@ -563,8 +658,11 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
         if self.decision == Some(Decision::Finish) {
             return self.inner.compute(frame);
         }
-        // How long the force has been inside (F_preload, F_max), tracked every step.
-        if self.task.force_satisfied(frame.f_e.norm()) {
+        self.filter_force(frame);
+        self.track_settling(frame);
+        // How long the filtered axial force has been inside (F_preload, F_max), tracked every
+        // step.
+        if self.task.force_satisfied(-self.filtered_force[0]) {
             self.in_range_since.get_or_insert(frame.t);
         } else {
             self.in_range_since = None;
@@ -626,6 +724,44 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
 }
 
 impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
+    /// Low-passes the measured force (first order, time constant `force_filter_s`, exact for
+    /// a reading held over the frame interval).
+    fn filter_force(&mut self, frame: &SensorFrame<N, 2>) {
+        let tau = self.config.exploration.force_filter_s;
+        let alpha = match self.last_force_t {
+            Some(t0) if tau > 0.0 => 1.0 - (-(frame.t - t0).max(0.0) / tau).exp(),
+            _ => 1.0,
+        };
+        self.filtered_force += (frame.f_e - self.filtered_force) * alpha;
+        self.last_force_t = Some(frame.t);
+    }
+
+    /// Moves the guard of the inner controller's approach (if it has one) to the current
+    /// belief, on the lateral line of the current target.
+    fn move_guard(&mut self) {
+        let lateral = self.inner.target()[1];
+        if let Some(config) = self.inner.approach().map(|a| *a.config()) {
+            // A mean that is not a valid triangle (possible in principle for a widely spread
+            // cloud) keeps the old guard.
+            if let (Ok(depth), Some(a)) = (
+                crate::approach::guard_depth(
+                    &self.belief,
+                    lateral,
+                    config.standoff_m,
+                    config.sigmas,
+                ),
+                self.inner.approach_mut(),
+            ) {
+                a.set_guard_depth(depth);
+            }
+        }
+    }
+
+    /// The filtered force the settling and preload tests read, N.
+    pub fn filtered_force(&self) -> &Vector2<f64> {
+        &self.filtered_force
+    }
+
     fn corrector_target(&self) -> &nalgebra::Vector2<f64> {
         self.corrector
             .previous()

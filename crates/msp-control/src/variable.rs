@@ -96,6 +96,19 @@ impl<const D: usize> VariableImpedance<D> {
         Ok(self)
     }
 
+    /// The pliability model inside (its reference filter, its parameters).
+    pub fn model(&self) -> &PliabilityModel<D> {
+        &self.model
+    }
+
+    /// Changes the target's speed limit (see [`crate::ReferenceFilter::set_max_speed`]).
+    ///
+    /// # Errors
+    /// When `max_speed` is not positive.
+    pub fn set_max_speed(&mut self, max_speed: f64) -> Result<()> {
+        self.model.set_max_speed(max_speed)
+    }
+
     /// Restarts at rest at `x0` with no adaptation.
     pub fn reset(&mut self, x0: SVector<f64, D>) {
         self.model.reset(x0);

@@ -86,9 +86,12 @@ fn a_held_wall_contact_gives_a_touch_then_a_settled_exploration() {
         log[0].t
     );
     assert_eq!(log[1].trigger, Trigger::Settled(Contact::Wall(Wall::Ab)));
+    // 50 ms after the filtered axial force came within its tolerance of the held force (the
+    // 5 ms low-pass reaches it about 7 ms after the onset).
     assert!(
-        (log[1].t - 0.06).abs() < 1.5 * DT,
-        "settled 50 ms after the onset: {}",
+        log[1].t >= 0.06
+            && log[1].t <= 0.06 + 2.0 * MspConfig::default().exploration.force_filter_s,
+        "settled 50 ms after the filtered force: {}",
         log[1].t
     );
     // Far from the target with a wall force: Unfinish; the estimate ran and was corrected.
@@ -283,4 +286,85 @@ fn a_force_rising_through_the_preload_decides_only_after_holding_in_range() {
         Decision::Unfinish,
         "below the preload"
     );
+}
+
+/// A seated tool's frames at 1 kHz: the seat force with Gaussian noise of `noise_n` on each
+/// component and a bias of `bias_n` (a tare that left an offset), drawn from `seed`.
+fn noisy_seat(c: &mut MspController<Stage, ChaCha8Rng, 2>, noise_n: f64, bias_n: f64, seed: u64) {
+    use rand_distr::{Distribution, Normal};
+    let b = *hole().target();
+    let normal = Normal::new(0.0, noise_n).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for n in 0..300 {
+        let f = Vector2::new(
+            -6.5 + bias_n + normal.sample(&mut rng),
+            bias_n + normal.sample(&mut rng),
+        );
+        c.step(&frame(n as f64 * DT, b, f)).unwrap();
+        if c.decision() == Some(Decision::Finish) {
+            break;
+        }
+    }
+}
+
+#[test]
+fn a_seat_under_force_sensor_noise_and_bias_settles_and_decides_promptly() {
+    // The settling test reads the low-passed axial force with a relative tolerance, so 0.3 N
+    // of noise at 1 kHz (with 0.5 N of bias) does not keep restarting the window: the seat
+    // decides within 50 ms of dwell plus the filter's rise and the first touch's spacing.
+    for seed in 0..20 {
+        let mut c = msp(MspConfig::default());
+        noisy_seat(&mut c, 0.3, 0.5, seed);
+        assert_eq!(
+            c.decision(),
+            Some(Decision::Finish),
+            "seed {seed}: {:?}",
+            c.log()
+        );
+        let last = c.log().last().unwrap();
+        assert_eq!(last.trigger, Trigger::Settled(Contact::Seat));
+        assert!(last.t <= 0.1, "seed {seed}: decided at {} s", last.t);
+    }
+    // The negative control: the same noise with no filter restarts the window at almost every
+    // sample, and the seat does not decide within the 0.3 s.
+    let mut config = MspConfig::default();
+    config.exploration.force_filter_s = 0.0;
+    config.exploration.settle_relative = 0.0;
+    config.exploration.settle_tolerance_n = 0.1;
+    let mut c = msp(config);
+    noisy_seat(&mut c, 0.3, 0.5, 0);
+    assert_ne!(c.decision(), Some(Decision::Finish));
+}
+
+#[test]
+fn the_corrections_steer_the_target_and_leave_the_prior_to_the_filter() {
+    use msp_control::CorrectionPlacement;
+    let (p, f) = on_wall_ab(0.04, 4.0);
+    let run = |placement| {
+        let mut c = msp(MspConfig {
+            placement,
+            ..MspConfig::default()
+        });
+        for n in 0..40 {
+            c.step(&frame(n as f64 * DT, p, f)).unwrap();
+        }
+        let r = *c.log().first().unwrap();
+        (r, *c.belief().mean())
+    };
+    let (r, prior) = run(CorrectionPlacement::Target);
+    let estimate = r.estimate.unwrap();
+    assert_eq!(
+        prior.as_slice(),
+        &estimate[..],
+        "the refit is the next prior"
+    );
+    let target = Vector2::new(r.corrected.unwrap()[2], r.corrected.unwrap()[3]);
+    assert_eq!(r.target, target, "the corrected target is commanded");
+    let (r, prior) = run(CorrectionPlacement::Prior);
+    assert_eq!(
+        prior.as_slice(),
+        &r.corrected.unwrap()[..],
+        "as printed (44)"
+    );
+    assert_ne!(r.corrected, r.estimate, "the corrections moved something");
 }

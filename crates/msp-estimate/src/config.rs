@@ -32,10 +32,15 @@ use crate::sampling::SamplerConfig;
 pub struct EstimatorConfig {
     /// Number of particles `N` of (5). Default 1000.
     pub particles: usize,
-    /// Standard deviations of the random walk `Sigma_Delta = diag(s^2)` of (6), per feature
-    /// `[A1, A2, B1, B2, C1, C2]`, m. Default 20 um each (a static object; raise it for one
-    /// that moves between explorations).
+    /// Standard deviations of the per-corner part of the random walk `Sigma_Delta` of (6),
+    /// per feature `[A1, A2, B1, B2, C1, C2]`, m: each corner drifting on its own (the shape's
+    /// own uncertainty). Default 20 um each. The paper's (6) is this part alone.
     pub random_walk_std_m: [f64; 6],
+    /// Standard deviations of the shared part of the random walk, per axis `[depth,
+    /// lateral]`, m: one translation of the whole triangle (a platform moves the hole
+    /// rigidly). `Sigma_Delta = diag(random_walk_std_m^2) + T diag(s^2) T^T` with `T = [I; I;
+    /// I]` (6 x 2). Default 0 (a static object).
+    pub translation_walk_std_m: [f64; 2],
     /// How the particles are drawn (5): HMC (default) or exact.
     pub sampler: SamplerConfig,
     /// Position likelihood (7)-(8) or its perpendicular alternative.
@@ -61,6 +66,7 @@ impl Default for EstimatorConfig {
         Self {
             particles: 1000,
             random_walk_std_m: [20e-6; 6],
+            translation_walk_std_m: [0.0; 2],
             sampler: SamplerConfig::default(),
             position: PositionConfig::default(),
             force: ForceConfig::default(),
@@ -91,6 +97,9 @@ impl EstimatorConfig {
         for (i, &s) in self.random_walk_std_m.iter().enumerate() {
             check_non_negative(&format!("estimator.random_walk_std_m[{i}]"), s)?;
         }
+        for (i, &s) in self.translation_walk_std_m.iter().enumerate() {
+            check_non_negative(&format!("estimator.translation_walk_std_m[{i}]"), s)?;
+        }
         check_positive("estimator.floor_std_m", self.floor_std_m)?;
         if self.min_log_weight.is_nan() || self.min_log_weight == f64::INFINITY {
             return Err(msp_types::Error::OutOfRange {
@@ -113,6 +122,7 @@ impl EstimatorConfig {
 struct RawEstimatorConfig {
     particles: usize,
     random_walk_std_m: [f64; 6],
+    translation_walk_std_m: [f64; 2],
     sampler: SamplerConfig,
     position: PositionConfig,
     force: ForceConfig,
@@ -128,6 +138,7 @@ impl Default for RawEstimatorConfig {
         Self {
             particles: d.particles,
             random_walk_std_m: d.random_walk_std_m,
+            translation_walk_std_m: d.translation_walk_std_m,
             sampler: d.sampler,
             position: d.position,
             force: d.force,
@@ -145,6 +156,7 @@ impl TryFrom<RawEstimatorConfig> for EstimatorConfig {
         let c = Self {
             particles: r.particles,
             random_walk_std_m: r.random_walk_std_m,
+            translation_walk_std_m: r.translation_walk_std_m,
             sampler: r.sampler,
             position: r.position,
             force: r.force,
@@ -190,6 +202,10 @@ mod tests {
             (
                 r#"{"random_walk_std_m": [0,0,-1e-3,0,0,0]}"#,
                 "estimator.random_walk_std_m[2]",
+            ),
+            (
+                r#"{"translation_walk_std_m": [0, -1e-3]}"#,
+                "estimator.translation_walk_std_m[1]",
             ),
             (r#"{"force": {"friction_mu": -0.3}}"#, "force.friction_mu"),
             (r#"{"vision": {"sigma_v_m": 0.0}}"#, "vision.sigma_v_m"),

@@ -257,3 +257,40 @@ fn updates_without_a_reading_return_the_predicted_prior_exactly() {
         (belief.covariance() - expected).amax()
     );
 }
+
+#[test]
+fn a_shared_translation_walk_moves_the_triangle_without_deforming_it() {
+    // A platform moves the hole rigidly: the shared walk adds s^2 to every same-axis pair of
+    // corners, so any difference of corners (the shape) keeps the per-corner variance alone.
+    let config = EstimatorConfig {
+        random_walk_std_m: [10e-6; 6],
+        translation_walk_std_m: [1e-3, 2e-3],
+        ..EstimatorConfig::default()
+    };
+    let est = Estimator::new(config).unwrap();
+    let s = est.sigma_delta();
+    assert_eq!(s, &s.transpose());
+    for i in 0..6 {
+        for j in 0..6 {
+            let shared = match (i % 2, j % 2) {
+                (0, 0) => 1e-6,
+                (1, 1) => 4e-6,
+                _ => 0.0,
+            };
+            let corner = if i == j { 1e-10 } else { 0.0 };
+            assert!((s[(i, j)] - shared - corner).abs() < 1e-18, "({i}, {j})");
+        }
+    }
+    assert!(s.cholesky().is_some());
+    // The depth of B below A (B1 - A1) and the width A2 - C2: per-corner variance only.
+    let depth = FeatureVector::from_row_slice(&[-1.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+    let width = FeatureVector::from_row_slice(&[0.0, 1.0, 0.0, 0.0, 0.0, -1.0]);
+    for d in [depth, width] {
+        let v = (d.transpose() * s * d)[(0, 0)];
+        assert!((v - 2e-10).abs() < 1e-18, "{v}");
+    }
+    // The translation itself (the mean of the corners) carries the shared variance.
+    let lateral = FeatureVector::from_row_slice(&[0.0, 1.0, 0.0, 1.0, 0.0, 1.0]) / 3.0;
+    let v = (lateral.transpose() * s * lateral)[(0, 0)];
+    assert!((v - (4e-6 + 1e-10 / 3.0)).abs() < 1e-15, "{v}");
+}

@@ -66,7 +66,7 @@ pub use simulate::{
 pub use workpiece::{HalfPlane, Region, Workpiece, WorkpieceConfig};
 pub use world::{
     ContactEpisode, Energy, EpisodeConfig, FinishConfig, PlantRobot, ServoConfig, Truth, World,
-    WorldConfig, planar_world,
+    WorldConfig, planar_world, planar_world_at,
 };
 
 pub use msp_types::{Controller, Dynamics, Robot};

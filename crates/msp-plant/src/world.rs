@@ -765,9 +765,25 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
 /// # Errors
 /// As [`World::new`], or [`PlantError::Unreachable`] when the start is out of reach.
 pub fn planar_world(config: &WorldConfig, standoff_m: f64) -> Result<World<PlanarArm<4>, 4>> {
+    planar_world_at(config, Vector2::new(-standoff_m, 0.0))
+}
+
+/// The default world with the tool tip at `tip_offset` from the hole's mouth on its axis at
+/// time 0 (`[-standoff, 0]` is [`planar_world`]; a lateral offset starts the tool beside the
+/// true axis, where an estimate of the hole would put it), the tool along the insertion axis.
+///
+/// # Errors
+/// As [`World::new`], a non-finite offset, or [`PlantError::Unreachable`] when the start is
+/// out of reach.
+pub fn planar_world_at(
+    config: &WorldConfig,
+    tip_offset: Vector2<f64>,
+) -> Result<World<PlanarArm<4>, 4>> {
+    crate::error::finite("tip_offset[0]", tip_offset[0])?;
+    crate::error::finite("tip_offset[1]", tip_offset[1])?;
     let arm = PlanarArm::<4>::default();
     let pose = ObjectPose::new(&config.object)?;
-    let tip = pose.origin(0.0) - Vector2::new(standoff_m, 0.0);
+    let tip = pose.origin(0.0) + tip_offset;
     let q0 = arm.posture(&tip, 0.0, true)?;
     World::new(arm, config, q0)
 }

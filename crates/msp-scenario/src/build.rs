@@ -5,22 +5,25 @@
 //! sliding-mode inner loop of (63)-(66) with `M-bar` of (69). None of them sees the plant's
 //! `M(q)`; they get the arm's kinematics (the [`msp_types::Robot`] trait) and sensor frames.
 
-use nalgebra::{Vector2, Vector6};
+use nalgebra::{Matrix6, Vector2, Vector6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use msp_control::{
-    CartesianController, Compliance, ControlError, ExplorationRecord, InnerLoop, MspConfig,
-    MspController, PliabilityModel, ReferenceFilter, SlidingMode, SlidingModeGains, SpiralParams,
-    SpiralSearch, VariableImpedance, VariableImpedanceParams,
+    ApproachConfig, CartesianController, Compliance, ControlError, CorrectionPlacement,
+    ExplorationRecord, GuardedApproach, InnerLoop, MspConfig, MspController, PliabilityModel,
+    ReferenceFilter, SlidingMode, SlidingModeGains, SpiralParams, SpiralSearch, VariableImpedance,
+    VariableImpedanceParams, guard_depth,
 };
 use msp_estimate::{Integration, SamplerKind};
-use msp_plant::{Arm4, WorkpieceConfig, World, WorldConfig, planar_world};
+use msp_plant::{Arm4, WorkpieceConfig, World, WorldConfig, planar_world_at};
 use msp_types::{Command, Controller, Decision, FeatureBelief, SensorFrame, TaskSpec};
 
 use crate::error::{Result, ScenarioError};
 use crate::setting::ControlSetting;
-use crate::spec::{ErrorAxis, Method, RunSpec, Sampler, Weighting, Workpiece};
+use crate::spec::{
+    ErrorAxis, Method, Placement, RunSpec, Sampler, Start, Uncertainty, Weighting, Workpiece,
+};
 
 /// The task of every run: preload 5 N (5.1.1), `F_d` of the setting, `F_max` 10 N.
 pub fn task(setting: &ControlSetting) -> Result<TaskSpec> {
@@ -57,37 +60,102 @@ pub fn world_config(spec: &RunSpec) -> WorldConfig {
     wc
 }
 
-/// The initial belief (4): the true features shifted by the run's initial error, with a
-/// standard deviation of the error's size (at least 1 mm) on every coordinate.
-pub fn initial_belief(spec: &RunSpec, world: &World<Arm4, 4>) -> Result<FeatureBelief> {
+/// Standard deviation of the shape's own uncertainty in a rigid initial belief, m: each
+/// corner about its place in the shifted triangle.
+pub const SHAPE_STD_M: f64 = 0.5e-3;
+
+/// The run's initial error as a translation `[depth, lateral]`, m.
+pub fn initial_shift(spec: &RunSpec) -> Vector2<f64> {
     let e = spec.initial_error_mm * 1e-3;
-    let shift = match spec.error_axis {
+    match spec.error_axis {
         ErrorAxis::Depth => Vector2::new(e, 0.0),
         ErrorAxis::Lateral => Vector2::new(0.0, e),
-    };
-    let mut mean = world.truth().features.to_vector();
-    for i in 0..3 {
-        mean[2 * i] += shift[0];
-        mean[2 * i + 1] += shift[1];
     }
-    FeatureBelief::diagonal(mean, Vector6::repeat(e.abs().max(1e-3))).map_err(|err| {
-        ScenarioError::Build {
+}
+
+/// The initial belief (4): the true features (at time 0) shifted by the run's initial error.
+/// Its standard deviation is the error's size (at least 1 mm): with [`Uncertainty::Rigid`]
+/// as one translation of the whole triangle on both axes, plus [`SHAPE_STD_M`] per
+/// coordinate for the shape; with [`Uncertainty::PerCorner`] on every coordinate alone.
+pub fn initial_belief(spec: &RunSpec, world: &World<Arm4, 4>) -> Result<FeatureBelief> {
+    let shift = initial_shift(spec);
+    let sigma = (spec.initial_error_mm * 1e-3).abs().max(1e-3);
+    let mean = world.truth().features.translated(&shift).to_vector();
+    let fail = |err: msp_types::Error| ScenarioError::Build {
+        scenario: spec.scenario.clone(),
+        index: spec.index,
+        message: format!("initial belief: {err}"),
+    };
+    match spec.uncertainty {
+        Uncertainty::PerCorner => {
+            FeatureBelief::diagonal(mean, Vector6::repeat(sigma)).map_err(fail)
+        }
+        Uncertainty::Rigid => {
+            let shape = SHAPE_STD_M * SHAPE_STD_M;
+            let covariance = Matrix6::from_fn(|i, j| {
+                let shared = if i % 2 == j % 2 { sigma * sigma } else { 0.0 };
+                shared + if i == j { shape } else { 0.0 }
+            });
+            FeatureBelief::new(mean, covariance).map_err(fail)
+        }
+    }
+}
+
+/// Where the tool tip starts, relative to the true mouth on the true axis at time 0, m: on
+/// the estimated axis in front of the estimated mouth ([`Start::EstimatedAxis`]) or on the
+/// true axis ([`Start::TrueAxis`]), `standoff_mm` in front.
+pub fn start_offset(spec: &RunSpec) -> Vector2<f64> {
+    let standoff = Vector2::new(-spec.standoff_mm * 1e-3, 0.0);
+    match spec.start {
+        Start::EstimatedAxis => standoff + initial_shift(spec),
+        Start::TrueAxis => standoff,
+    }
+}
+
+/// The guarded approach of a run: 100 mm/s in free space, the method's tuned approach speed
+/// from a stand-off of 5 mm plus three standard deviations before the first place the tool's
+/// line could meet the hole of `belief`.
+///
+/// # Errors
+/// When the tuned speed is above the free speed or the belief is not a valid triangle.
+pub fn approach(spec: &RunSpec, belief: &FeatureBelief) -> Result<GuardedApproach> {
+    let config = ApproachConfig {
+        contact_speed_m_s: spec.tuned().approach_speed_mm_s * 1e-3,
+        ..ApproachConfig::default()
+    };
+    let lateral = belief.mean()[3];
+    guard_depth(belief, lateral, config.standoff_m, config.sigmas)
+        .and_then(|depth| GuardedApproach::new(config, depth))
+        .map_err(|e| ScenarioError::Build {
             scenario: spec.scenario.clone(),
             index: spec.index,
-            message: format!("initial belief: {err}"),
-        }
-    })
+            message: format!("approach: {e}"),
+        })
 }
 
 /// The MSP settings of a run: the estimator told the plant's contact compliance `1 / k` and
 /// the camera's noise, the random walk of (6) set to the platform's peak speed over one
-/// settling time (at least the static default), the ablation switches.
+/// settling time (a shared translation, or per corner and at least the static default), the
+/// placement of the corrections, the ablation switches.
 pub fn msp_config(spec: &RunSpec) -> MspConfig {
     let s = ControlSetting::of(spec.setting);
     let mut config = MspConfig::default();
     let peak_speed = core::f64::consts::TAU * spec.frequency_hz * spec.amplitude_mm * 1e-3;
     let walk = peak_speed * config.exploration.settle_s;
-    config.estimator.random_walk_std_m = [walk.max(config.estimator.random_walk_std_m[0]); 6];
+    match spec.uncertainty {
+        // The platform moves the hole rigidly: one shared translation (on both axes: the
+        // controller knows the platform's speed, not its direction); the corners keep the
+        // static default for the shape.
+        Uncertainty::Rigid => config.estimator.translation_walk_std_m = [walk; 2],
+        Uncertainty::PerCorner => {
+            config.estimator.random_walk_std_m =
+                [walk.max(config.estimator.random_walk_std_m[0]); 6];
+        }
+    }
+    config.placement = match spec.placement {
+        Placement::Target => CorrectionPlacement::Target,
+        Placement::Prior => CorrectionPlacement::Prior,
+    };
     // Seated in a moving hole the end moves with the platform: "at rest" means no faster
     // than the platform's peak speed (with a margin), as told to the controller.
     config.exploration.still_speed = config.exploration.still_speed.max(1.5 * peak_speed);
@@ -196,9 +264,10 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
     let tuned = spec.tuned();
     let max_speed = tuned.approach_speed_mm_s * 1e-3;
     let task = task(&s)?;
-    let world = planar_world(&world_config(spec), spec.standoff_mm * 1e-3)
-        .map_err(|e| fail("world", &e))?;
+    let world =
+        planar_world_at(&world_config(spec), start_offset(spec)).map_err(|e| fail("world", &e))?;
     let initial = initial_belief(spec, &world)?;
+    let guarded = approach(spec, &initial)?;
     let x0 = world.frame().x_end;
     let q0 = world.frame().q;
     let sliding = SlidingMode::new(SlidingModeGains::paper().with_lambda(s.lambda), s.m_bar, q0)
@@ -228,8 +297,9 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
                         .map_err(|e| fail("reference filter", &e))?,
                 )
             };
-            let inner =
-                cartesian(compliance, x0, Vector2::zeros()).map_err(|e| fail("controller", &e))?;
+            let inner = cartesian(compliance, x0, Vector2::zeros())
+                .map_err(|e| fail("controller", &e))?
+                .with_approach(guarded);
             // The world draws its sensor noise from stream 0 of the run's seed; the particles
             // come from stream 1, so the two never read the same numbers.
             let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
@@ -254,7 +324,8 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
             // Towards the initial estimate of the target: no perception updates it.
             let target = Vector2::new(initial.mean()[2], initial.mean()[3]);
             let c = cartesian(Compliance::Variable(model), target, f_desired)
-                .map_err(|e| fail("controller", &e))?;
+                .map_err(|e| fail("controller", &e))?
+                .with_approach(guarded);
             AnyController::Plain(Box::new(c))
         }
         Method::Spiral => {
@@ -262,13 +333,16 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
             // The search starts on the lateral line of the initial estimate of the hole.
             let start = Vector2::new(x0[0], initial.mean()[3]);
             let inner = cartesian(Compliance::Impedance(model), start, f_desired)
-                .map_err(|e| fail("controller", &e))?;
+                .map_err(|e| fail("controller", &e))?
+                .with_approach(guarded);
             let params = SpiralParams {
                 pitch: tuned.spiral_pitch_mm * 1e-3,
                 approach_speed: max_speed,
                 ..SpiralParams::default()
             };
-            let c = SpiralSearch::new(inner, params, task).map_err(|e| fail("spiral", &e))?;
+            let c = SpiralSearch::new(inner, params, task)
+                .map_err(|e| fail("spiral", &e))?
+                .with_approach(guarded);
             AnyController::Spiral(Box::new(c))
         }
     };

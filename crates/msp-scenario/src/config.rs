@@ -23,7 +23,8 @@
 //! hash of the name, so a scenario's seeds do not change when others are added or filtered
 //! out; two runs of a matrix never share a seed),
 //! and the grid fields `method`, `setting`, `workpiece`, `initial_error_mm`, `error_axis`,
-//! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `mac`, `itc`, `weighting`,
+//! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `start`, `placement`,
+//! `uncertainty`, `mac`, `itc`, `weighting`,
 //! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
 //! overrides of the methods' tuned parameters `approach_speed_mm_s`, `vi_rate_per_s`,
 //! `spiral_pitch_mm` (see
@@ -37,7 +38,10 @@ use serde::de::{self, IntoDeserializer, SeqAccess, Visitor};
 use toml::Spanned;
 
 use crate::error::{Result, ScenarioError};
-use crate::spec::{ErrorAxis, Method, RunSpec, Sampler, Setting, Study, Weighting, Workpiece};
+use crate::spec::{
+    ErrorAxis, Method, Placement, RunSpec, Sampler, Setting, Start, Study, Uncertainty, Weighting,
+    Workpiece,
+};
 
 /// The default matrix, as shipped (`scenarios/default.toml`).
 pub const DEFAULT_MATRIX: &str = include_str!("../scenarios/default.toml");
@@ -158,6 +162,9 @@ grid! {
     frequency_hz: f64,
     duration_s: f64,
     standoff_mm: f64,
+    start: Start,
+    placement: Placement,
+    uncertainty: Uncertainty,
     mac: bool,
     itc: bool,
     weighting: Weighting,

@@ -51,4 +51,7 @@ pub use config::{Scenario, Selection, parse, select};
 pub use error::{Result, ScenarioError};
 pub use runner::{Progress, RunResult, RunStatus, run, run_many};
 pub use setting::ControlSetting;
-pub use spec::{ErrorAxis, Method, RunSpec, Sampler, Setting, Study, Weighting, Workpiece};
+pub use spec::{
+    ErrorAxis, Method, Placement, RunSpec, Sampler, Setting, Start, Study, Uncertainty, Weighting,
+    Workpiece,
+};

@@ -148,12 +148,32 @@ fn max(values: impl IntoIterator<Item = f64>) -> Option<f64> {
         .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
 }
 
+/// `k` of `n` with the rate and its 95 % Wilson score interval, so a reader knows what `n`
+/// runs can and cannot show.
 fn pct(k: usize, n: usize) -> String {
-    if n == 0 {
-        "-".into()
-    } else {
-        format!("{k}/{n} ({:.0} %)", 100.0 * k as f64 / n as f64)
+    match wilson(k, n) {
+        None => "-".into(),
+        Some((lo, hi)) => format!(
+            "{k}/{n} ({:.0} %, CI {:.0}-{:.0} %)",
+            100.0 * k as f64 / n as f64,
+            100.0 * lo,
+            100.0 * hi
+        ),
     }
+}
+
+/// The 95 % Wilson score interval of a proportion `k / n` (`z = 1.96`): `None` for `n = 0`.
+pub fn wilson(k: usize, n: usize) -> Option<(f64, f64)> {
+    if n == 0 {
+        return None;
+    }
+    let (k, n) = (k.min(n) as f64, n as f64);
+    let z = 1.959_963_984_540_054_f64;
+    let p = k / n;
+    let z2n = z * z / n;
+    let centre = (p + z2n / 2.0) / (1.0 + z2n);
+    let half = z / (1.0 + z2n) * (p * (1.0 - p) / n + z2n / (4.0 * n)).sqrt();
+    Some(((centre - half).max(0.0), (centre + half).min(1.0)))
 }
 
 fn axis(a: ErrorAxis) -> &'static str {
@@ -186,6 +206,30 @@ fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
             format!("{} mm, {} Hz", s.amplitude_mm, s.frequency_hz),
         ),
         ("MAC, ITC", format!("{}, {}", on(s.mac), on(s.itc))),
+        (
+            "corrections on",
+            match s.placement {
+                crate::spec::Placement::Target => "target",
+                crate::spec::Placement::Prior => "prior (44) as printed",
+            }
+            .to_owned(),
+        ),
+        (
+            "uncertainty",
+            match s.uncertainty {
+                crate::spec::Uncertainty::Rigid => "rigid",
+                crate::spec::Uncertainty::PerCorner => "per corner (6) as printed",
+            }
+            .to_owned(),
+        ),
+        (
+            "start",
+            match s.start {
+                crate::spec::Start::EstimatedAxis => "estimated axis",
+                crate::spec::Start::TrueAxis => "true axis",
+            }
+            .to_owned(),
+        ),
         (
             "weighting",
             match s.weighting {
@@ -1253,4 +1297,31 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_intervals_match_the_closed_form_and_published_values() {
+        // 5 of 10: 0.2366-0.7634 (Newcombe 1998, Table I's method 3 gives the same).
+        let (lo, hi) = wilson(5, 10).unwrap();
+        assert!(
+            (lo - 0.2366).abs() < 1e-4 && (hi - 0.7634).abs() < 1e-4,
+            "{lo} {hi}"
+        );
+        // 0 of n: the upper bound is z^2 / (n + z^2); n of n mirrors it.
+        let z2 = 1.959_963_984_540_054_f64.powi(2);
+        let (lo, hi) = wilson(0, 10).unwrap();
+        assert_eq!(lo, 0.0);
+        assert!((hi - z2 / (10.0 + z2)).abs() < 1e-12);
+        let (lo, hi) = wilson(10, 10).unwrap();
+        assert!((lo - 10.0 / (10.0 + z2)).abs() < 1e-12 && (hi - 1.0).abs() < 1e-12);
+        // 200 of 200 cannot show better than 98.1 %.
+        assert!((wilson(200, 200).unwrap().0 - 0.9812).abs() < 1e-4);
+        assert!(wilson(0, 0).is_none());
+        assert_eq!(pct(5, 10), "5/10 (50 %, CI 24-76 %)");
+        assert_eq!(pct(0, 0), "-");
+    }
 }

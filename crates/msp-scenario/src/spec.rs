@@ -228,6 +228,49 @@ pub enum Sampler {
     Exact,
 }
 
+/// Where the corrections (16)-(45) act (see `msp_control::CorrectionPlacement`).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    /// On the commanded target only; the filter keeps its own prior (the default).
+    #[default]
+    Target,
+    /// As printed (44): the corrected features are also the next prior.
+    Prior,
+}
+
+/// How the uncertainty of the hole's pose is modelled: the initial belief (4) and the random
+/// walk (6).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Uncertainty {
+    /// One translation of the whole triangle (the initial error and the platform's motion
+    /// are rigid), plus a smaller uncertainty of the shape itself (the default).
+    #[default]
+    Rigid,
+    /// Every corner on its own, as (6) is printed: the initial belief and the walk
+    /// independent per coordinate.
+    PerCorner,
+}
+
+/// Where the tool starts.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Start {
+    /// On the axis of the hole the initial belief says, `standoff_mm` in front of its mouth
+    /// (the default: the tool goes where the estimate says, as on a real cell).
+    #[default]
+    EstimatedAxis,
+    /// On the true axis, `standoff_mm` in front of the true mouth (only the belief is off).
+    TrueAxis,
+}
+
 /// One run, fully resolved.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -260,6 +303,15 @@ pub struct RunSpec {
     pub duration_s: f64,
     /// Tool tip in front of the hole mouth at the start, mm.
     pub standoff_mm: f64,
+    /// Where the tool starts.
+    #[serde(default)]
+    pub start: Start,
+    /// Where the corrections act.
+    #[serde(default)]
+    pub placement: Placement,
+    /// How the hole's uncertainty is modelled.
+    #[serde(default)]
+    pub uncertainty: Uncertainty,
     /// Memory adjustment (16)-(35) on.
     pub mac: bool,
     /// Inertia thinking (36)-(45) on.
@@ -289,8 +341,11 @@ pub struct RunSpec {
 
 impl Default for RunSpec {
     /// MSP + impedance in the scaled setting on workpiece 1, a 3 mm lateral error, static,
-    /// 5 s at most, 5 mm standoff (camera occluded, 5.1.1), both corrections, (11) as printed,
-    /// HMC, 1 mm camera noise, 0.05 N F/T noise, no bias.
+    /// 5 s at most, starting on the estimated axis 50 mm in front of the estimated mouth (the
+    /// camera sees the hole until the tool comes within `d_v` of it), both corrections on the
+    /// commanded target, a rigid uncertainty, (11) as the Bayesian product (the camera's
+    /// frames count; as printed they barely move the weights), HMC, 1 mm camera noise,
+    /// 0.05 N F/T noise, no bias.
     fn default() -> Self {
         Self {
             scenario: "run".into(),
@@ -306,10 +361,13 @@ impl Default for RunSpec {
             amplitude_mm: 0.0,
             frequency_hz: 1.0,
             duration_s: 5.0,
-            standoff_mm: 5.0,
+            standoff_mm: 50.0,
+            start: Start::EstimatedAxis,
+            placement: Placement::Target,
+            uncertainty: Uncertainty::Rigid,
             mac: true,
             itc: true,
-            weighting: Weighting::AsPrinted,
+            weighting: Weighting::Product,
             sampler: Sampler::Hmc,
             vision_noise_mm: 1.0,
             vision_dropout: 0.0,

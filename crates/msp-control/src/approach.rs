@@ -1,0 +1,256 @@
+//! The guarded approach: fast in free space, slow from a stand-off before the first place the
+//! tool could touch the hole, slow for the rest of the task.
+//!
+//! A real cell does not cross 100 mm of free space at the speed it may hit a wall with. The
+//! guard depth is where, along the insertion axis, the tool's line first meets the estimated
+//! hole (the face beside the mouth, or a wall inside it), moved out by a stand-off and by a
+//! margin of standard deviations of the estimate ([`guard_depth`]). The reference of the
+//! Cartesian controller moves at `free_speed_m_s` until its goal passes the guard depth or a
+//! contact is felt, and at `contact_speed_m_s` from then on ([`GuardedApproach::speed`]).
+
+use serde::{Deserialize, Serialize};
+
+use msp_types::{FeatureBelief, HoleFeatures};
+
+use crate::error::{ControlError, Result, check_config};
+
+/// Depth (axis 0) at which a tool moving along the insertion axis on the lateral line
+/// `lateral` (axis 1) first meets the triangle `features`: a wall (`AB` on the `A` side of
+/// `B`, `CB` on the other) when the line passes inside the mouth, the face at the rim
+/// otherwise. Every input in metres.
+pub fn first_contact_depth(features: &HoleFeatures, lateral: f64) -> f64 {
+    let (a, b, c) = (features.a(), features.b(), features.c());
+    if lateral >= a[1] || lateral <= c[1] {
+        // Beside the mouth: the face, at the rim's depth on that side.
+        return if lateral >= a[1] { a[0] } else { c[0] };
+    }
+    if lateral >= b[1] {
+        a[0] + (b[0] - a[0]) * (a[1] - lateral) / (a[1] - b[1])
+    } else {
+        c[0] + (b[0] - c[0]) * (lateral - c[1]) / (b[1] - c[1])
+    }
+}
+
+/// Depth past which the approach must be slow: the shallowest first contact of the tool's
+/// line (see [`first_contact_depth`]) over the lateral band `lateral +- k sigma_lateral`
+/// (the first contact depth is piecewise linear in the lateral position with its one maximum
+/// at `B`, so the band's ends bound it), less `k sigma_depth` and the stand-off. `sigma` are
+/// the standard deviations of the target `B` in `belief`.
+///
+/// # Errors
+/// When the belief's mean is not a valid triangle, or `standoff_m` or `sigmas` is negative or
+/// not finite.
+pub fn guard_depth(
+    belief: &FeatureBelief,
+    lateral: f64,
+    standoff_m: f64,
+    sigmas: f64,
+) -> Result<f64> {
+    check_config("approach.standoff_m", standoff_m, 0.0, false)?;
+    check_config("approach.sigmas", sigmas, 0.0, false)?;
+    msp_types::error::check_all_finite("approach.lateral", [lateral].iter())?;
+    let features = HoleFeatures::from_vector(belief.mean())?;
+    let cov = belief.covariance();
+    let (s_depth, s_lateral) = (cov[(2, 2)].max(0.0).sqrt(), cov[(3, 3)].max(0.0).sqrt());
+    let band = sigmas * s_lateral;
+    let depth = first_contact_depth(&features, lateral - band)
+        .min(first_contact_depth(&features, lateral + band));
+    Ok(depth - sigmas * s_depth - standoff_m)
+}
+
+/// Settings of the guarded approach.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ApproachConfig {
+    /// Largest speed of the reference in free space, before the guard depth, m/s.
+    pub free_speed_m_s: f64,
+    /// Largest speed once the guard depth is passed or a contact was felt, m/s.
+    pub contact_speed_m_s: f64,
+    /// Stand-off before the estimated first contact where the slow part begins, m.
+    pub standoff_m: f64,
+    /// Standard deviations of the estimate added to the stand-off.
+    pub sigmas: f64,
+    /// Force magnitude that counts as a contact (the approach turns slow for good), N.
+    pub contact_force_n: f64,
+    /// Deceleration from the free speed to the contact speed, ending at the guard depth,
+    /// m/s^2 (the reference lags its goal in proportion to the goal's speed, so a goal that
+    /// slows gradually arrives with the tool at the contact speed, not past it).
+    pub brake_m_s2: f64,
+}
+
+impl Default for ApproachConfig {
+    /// 100 mm/s in free space, braking at 0.5 m/s^2 to 20 mm/s near and in contact, 5 mm
+    /// stand-off plus 3 standard deviations, 2 N contact.
+    fn default() -> Self {
+        Self {
+            free_speed_m_s: 0.1,
+            contact_speed_m_s: 0.02,
+            standoff_m: 5e-3,
+            sigmas: 3.0,
+            contact_force_n: 2.0,
+            brake_m_s2: 0.5,
+        }
+    }
+}
+
+impl ApproachConfig {
+    /// Checks every value.
+    ///
+    /// # Errors
+    /// [`ControlError::Config`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        check_config("approach.free_speed_m_s", self.free_speed_m_s, 0.0, true)?;
+        check_config(
+            "approach.contact_speed_m_s",
+            self.contact_speed_m_s,
+            0.0,
+            true,
+        )?;
+        if self.contact_speed_m_s > self.free_speed_m_s {
+            return Err(ControlError::Config {
+                field: "approach.contact_speed_m_s".into(),
+                value: self.contact_speed_m_s,
+                requirement: "must not exceed approach.free_speed_m_s",
+            });
+        }
+        check_config("approach.standoff_m", self.standoff_m, 0.0, false)?;
+        check_config("approach.sigmas", self.sigmas, 0.0, false)?;
+        check_config("approach.contact_force_n", self.contact_force_n, 0.0, true)?;
+        check_config("approach.brake_m_s2", self.brake_m_s2, 0.0, true)?;
+        Ok(())
+    }
+}
+
+/// The state of one guarded approach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuardedApproach {
+    config: ApproachConfig,
+    guard_depth_m: f64,
+    engaged: bool,
+}
+
+impl GuardedApproach {
+    /// An approach that turns slow at `guard_depth_m` (see [`guard_depth`]).
+    ///
+    /// # Errors
+    /// When the config is invalid or the guard depth is not finite.
+    pub fn new(config: ApproachConfig, guard_depth_m: f64) -> Result<Self> {
+        config.validate()?;
+        msp_types::error::check_all_finite("approach.guard_depth_m", [guard_depth_m].iter())?;
+        Ok(Self {
+            config,
+            guard_depth_m,
+            engaged: false,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &ApproachConfig {
+        &self.config
+    }
+
+    /// The current guard depth, m.
+    pub fn guard_depth_m(&self) -> f64 {
+        self.guard_depth_m
+    }
+
+    /// Moves the guard (a new estimate); a non-finite depth is ignored. Once engaged the
+    /// approach stays slow wherever the guard moves.
+    pub fn set_guard_depth(&mut self, guard_depth_m: f64) {
+        if guard_depth_m.is_finite() {
+            self.guard_depth_m = guard_depth_m;
+        }
+    }
+
+    /// Whether the slow part has begun.
+    pub fn engaged(&self) -> bool {
+        self.engaged
+    }
+
+    /// The speed limit for this control period, given the depth the tool is heading to
+    /// (`depth_m`: the command's, or the approach target's) and the measured force magnitude
+    /// (`force_n`), m/s: the free speed, braking to arrive at the guard depth at the contact
+    /// speed (`v = min(v_free, sqrt(v_contact^2 + 2 a (guard - depth)))`), and the contact
+    /// speed once the depth has passed the guard or a contact was felt.
+    pub fn speed(&mut self, depth_m: f64, force_n: f64) -> f64 {
+        let goal_depth_m = depth_m;
+        let c = &self.config;
+        if !self.engaged && (goal_depth_m >= self.guard_depth_m || force_n >= c.contact_force_n) {
+            self.engaged = true;
+        }
+        if self.engaged {
+            return c.contact_speed_m_s;
+        }
+        let to_go = (self.guard_depth_m - goal_depth_m).max(0.0);
+        let braking =
+            (c.contact_speed_m_s * c.contact_speed_m_s + 2.0 * c.brake_m_s2 * to_go).sqrt();
+        braking.min(c.free_speed_m_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msp_types::FeatureVector;
+    use nalgebra::Vector6;
+
+    /// Workpiece 1's reachable region: mouth at depth 0, +-10 mm, B at 80 mm.
+    fn hole() -> HoleFeatures {
+        HoleFeatures::from_vector(&FeatureVector::from_row_slice(&[
+            0.0, 0.01, 0.08, 0.0, 0.0, -0.01,
+        ]))
+        .unwrap()
+    }
+
+    #[test]
+    fn the_first_contact_is_the_wall_inside_the_mouth_and_the_face_beside_it() {
+        let h = hole();
+        assert!((first_contact_depth(&h, 0.0) - 0.08).abs() < 1e-12);
+        // Half-width 10 mm (1 - d / 80 mm): 3 mm off the axis meets the wall at 56 mm.
+        assert!((first_contact_depth(&h, 0.003) - 0.056).abs() < 1e-12);
+        assert!((first_contact_depth(&h, -0.003) - 0.056).abs() < 1e-12);
+        assert_eq!(first_contact_depth(&h, 0.012), 0.0);
+        assert_eq!(first_contact_depth(&h, -0.02), 0.0);
+    }
+
+    #[test]
+    fn the_guard_is_the_shallowest_contact_of_the_band_less_margins() {
+        let belief = FeatureBelief::diagonal(
+            hole().to_vector(),
+            Vector6::new(1e-3, 1e-3, 2e-3, 1e-3, 1e-3, 1e-3),
+        )
+        .unwrap();
+        // Band +-3 mm about the axis: 56 mm; less 3 x 2 mm and 5 mm.
+        let g = guard_depth(&belief, 0.0, 5e-3, 3.0).unwrap();
+        assert!((g - (0.056 - 0.006 - 0.005)).abs() < 1e-12, "{g}");
+        assert!(guard_depth(&belief, 0.0, -1.0, 3.0).is_err());
+        assert!(guard_depth(&belief, f64::NAN, 0.0, 3.0).is_err());
+    }
+
+    #[test]
+    fn the_approach_turns_slow_at_the_guard_or_a_contact_and_stays_slow() {
+        let c = ApproachConfig::default();
+        let mut a = GuardedApproach::new(c, 0.05).unwrap();
+        assert_eq!(a.speed(0.0, 0.0), c.free_speed_m_s);
+        // Braking: (0.1^2 - 0.02^2) / (2 x 0.5) = 9.6 mm before the guard the free speed ends.
+        assert_eq!(a.speed(0.05 - 0.0097, 1.0), c.free_speed_m_s);
+        let v = a.speed(0.05 - 0.004, 1.0);
+        assert!(
+            (v - (0.02f64.powi(2) + 2.0 * 0.5 * 0.004).sqrt()).abs() < 1e-12,
+            "{v}"
+        );
+        assert!(!a.engaged());
+        assert_eq!(a.speed(0.05, 0.0), c.contact_speed_m_s);
+        a.set_guard_depth(1.0);
+        assert_eq!(a.speed(0.0, 0.0), c.contact_speed_m_s);
+        let mut b = GuardedApproach::new(c, 0.05).unwrap();
+        assert_eq!(b.speed(0.0, 2.5), c.contact_speed_m_s);
+        assert!(b.engaged());
+        let bad = ApproachConfig {
+            contact_speed_m_s: 1.0,
+            ..c
+        };
+        assert!(GuardedApproach::new(bad, 0.0).is_err());
+        assert!(GuardedApproach::new(c, f64::INFINITY).is_err());
+    }
+}
