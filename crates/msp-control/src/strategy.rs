@@ -8,13 +8,18 @@
 //! the corrections (16)-(45), then the fusion decision (46)-(56):
 //!
 //! ```text
-//! prior N(mu^{t-1}, Sigma^{t-1})  --estimate-->  X_d0, Sigma  --correct-->  mu_z^t, X_e^t
-//!        ^                                                                     |
-//!        +----------------------- next prior N(mu_z^t, Sigma) <----------------+--> decide
+//! prior N(mu^{t-1}, Sigma^{t-1})  --estimate-->  X_d0, Sigma  --correct-->  mu_z^t, X_e^t --> target
+//!        ^                             |                                             
+//!        +---- next prior N(X_d0, Sigma) (default; N(mu_z^t, Sigma) as printed) --------> decide
 //! ```
 //!
-//! Rule 1 of the corrections uses the previous exploration's decision (the current one is made
-//! after them). On an estimator error (no particle explains the measurement) the previous
+//! By default ([`CorrectionPlacement::Target`]) the corrections steer the commanded target
+//! only and the filter's next prior is its own refit; [`CorrectionPlacement::Prior`] is the
+//! paper's placement, where the corrected features also become the next prior. Rule 1 of the
+//! corrections uses the previous exploration's decision (the current one is made after them).
+//! The F/T reading is tared over the first `tare_s` and low-passed; settling and the preload
+//! are judged on the filtered axial force. A [`crate::approach::GuardedApproach`] on the inner
+//! controller has its guard moved to each new estimate. On an estimator error (no particle explains the measurement) the previous
 //! estimate is kept and its covariance widened. A safety layer retreats along the insertion
 //! axis whenever the measured force reaches `F_max`, and re-explores instead of pushing.
 
@@ -49,6 +54,10 @@ pub struct ExplorationConfig {
     /// stays within `max(settle_tolerance_n, settle_relative |F_ref|)` of its value `F_ref`
     /// at the start of the window.
     pub settle_relative: f64,
+    /// Margin inside `(F_preload, F_max)` on both sides that the filtered axial force must
+    /// keep to count as in range, N: a force hovering at the preload (the true force rippling
+    /// across it while its filtered reading stays above) never decides Finish.
+    pub preload_margin_n: f64,
     /// Time constant of the first-order low-pass filter on the measured force that the
     /// settling test, the preload test and the settled exploration read, s (0: no filter).
     pub force_filter_s: f64,
@@ -71,7 +80,7 @@ pub struct ExplorationConfig {
 
 impl Default for ExplorationConfig {
     /// 2 N on, 1 N off, the axial force (low-passed with a 5 ms time constant) settled within
-    /// 0.3 N or 10 % for 50 ms (the plant's ground-truth dwell, so a decision is judged on the
+    /// 0.3 N or 10 % and in range 0.2 N inside `(F_preload, F_max)` for 50 ms (the plant's ground-truth dwell, so a decision is judged on the
     /// same footing), first touch 5 ms after onset, 0.5 mm between explorations in one
     /// contact, at rest below 2 mm/s, stall after 0.2 s, at least 20 ms between explorations.
     fn default() -> Self {
@@ -80,6 +89,7 @@ impl Default for ExplorationConfig {
             contact_off_n: 1.0,
             settle_tolerance_n: 0.3,
             settle_relative: 0.1,
+            preload_margin_n: 0.2,
             force_filter_s: 0.005,
             settle_s: 0.05,
             touch_delay_s: 0.005,
@@ -121,6 +131,12 @@ impl ExplorationConfig {
         check_config(
             "exploration.force_filter_s",
             self.force_filter_s,
+            0.0,
+            false,
+        )?;
+        check_config(
+            "exploration.preload_margin_n",
+            self.preload_margin_n,
             0.0,
             false,
         )?;
@@ -175,11 +191,14 @@ pub struct MspConfig {
     pub retreat_m: f64,
     /// Capacity of the exploration log (records beyond it are counted, not stored).
     pub log_capacity: usize,
+    /// How long the F/T reading is averaged at the start (the tool in free space) into the
+    /// offset subtracted from every later reading, s (0: no tare).
+    pub tare_s: f64,
 }
 
 impl Default for MspConfig {
     /// The crates' defaults; widen by 2 on failure up to 20 mm standard deviation, retreat
-    /// 2 mm, log 4096 explorations.
+    /// 2 mm, log 4096 explorations, tare the F/T sensor over the first 20 ms.
     fn default() -> Self {
         Self {
             estimator: EstimatorConfig::default(),
@@ -191,6 +210,7 @@ impl Default for MspConfig {
             max_std_m: 0.02,
             retreat_m: 2e-3,
             log_capacity: 4096,
+            tare_s: 0.02,
         }
     }
 }
@@ -258,6 +278,15 @@ enum Episode {
     },
 }
 
+/// The running mean of the F/T reading over the tare window.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Tare {
+    start: Option<f64>,
+    done: bool,
+    samples: u64,
+    offset: Vector2<f64>,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Sample {
     t: f64,
@@ -291,6 +320,7 @@ pub struct MspController<R, G, const N: usize> {
     episode: Episode,
     /// The measured force through the first-order low-pass of `force_filter_s`, N.
     filtered_force: Vector2<f64>,
+    tare: Tare,
     last_force_t: Option<f64>,
     last_vision: Option<f64>,
     last_exploration_t: Option<f64>,
@@ -321,6 +351,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         check_config("msp.failure_widening", config.failure_widening, 1.0, false)?;
         check_config("msp.retreat_m", config.retreat_m, 0.0, false)?;
         check_config("msp.max_std_m", config.max_std_m, 0.0, true)?;
+        check_config("msp.tare_s", config.tare_s, 0.0, false)?;
         let prior = msp_types::HoleFeatures::from_vector(initial.mean())?;
         let estimator = Estimator::new(config.estimator).map_err(|e| ControlError::Component {
             component: "estimator",
@@ -351,6 +382,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             belief: initial,
             episode: Episode::Free { still_since: None },
             filtered_force: Vector2::zeros(),
+            tare: Tare::default(),
             last_force_t: None,
             last_vision: None,
             last_exploration_t: None,
@@ -653,16 +685,20 @@ fn decision_record(a: &Assessment, settled: bool) -> Result<DecisionRecord> {
 impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<R, G, N> {
     type Error = ControlError;
 
-    fn step(&mut self, frame: &SensorFrame<N, 2>) -> Result<Command<N, 2>> {
-        frame.validate()?;
+    fn step(&mut self, raw: &SensorFrame<N, 2>) -> Result<Command<N, 2>> {
+        raw.validate()?;
+        let tared = self.tare(raw);
+        let frame = &tared;
         if self.decision == Some(Decision::Finish) {
             return self.inner.compute(frame);
         }
         self.filter_force(frame);
         self.track_settling(frame);
-        // How long the filtered axial force has been inside (F_preload, F_max), tracked every
-        // step.
-        if self.task.force_satisfied(-self.filtered_force[0]) {
+        // How long the filtered axial force has been inside (F_preload, F_max), narrowed by
+        // the margin on both sides, tracked every step.
+        let axial = -self.filtered_force[0];
+        let margin = self.config.exploration.preload_margin_n;
+        if axial > self.task.f_preload() + margin && axial < self.task.f_max() - margin {
             self.in_range_since.get_or_insert(frame.t);
         } else {
             self.in_range_since = None;
@@ -724,6 +760,34 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
 }
 
 impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
+    /// The frame with the F/T offset removed: over the first `tare_s` of the run (the tool
+    /// in free space, before the approach meets anything) the mean reading is the offset,
+    /// subtracted from every reading (a reading of `contact_on_n` or more ends the tare early:
+    /// a contact is no offset).
+    fn tare(&mut self, frame: &SensorFrame<N, 2>) -> SensorFrame<N, 2> {
+        let t0 = *self.tare.start.get_or_insert(frame.t);
+        if !self.tare.done {
+            // A reading that looks like a contact is no offset: it ends the tare.
+            if frame.t - t0 >= self.config.tare_s
+                || (frame.f_e - self.tare.offset).norm() >= self.config.exploration.contact_on_n
+            {
+                self.tare.done = true;
+            } else {
+                self.tare.samples += 1;
+                self.tare.offset += (frame.f_e - self.tare.offset) / self.tare.samples as f64;
+            }
+        }
+        SensorFrame {
+            f_e: frame.f_e - self.tare.offset,
+            ..*frame
+        }
+    }
+
+    /// The F/T offset the tare measured, N (zero before it and with `tare_s = 0`).
+    pub fn tare_offset(&self) -> &Vector2<f64> {
+        &self.tare.offset
+    }
+
     /// Low-passes the measured force (first order, time constant `force_filter_s`, exact for
     /// a reading held over the frame interval).
     fn filter_force(&mut self, frame: &SensorFrame<N, 2>) {

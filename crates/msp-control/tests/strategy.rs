@@ -254,12 +254,13 @@ fn a_force_rising_through_the_preload_decides_only_after_holding_in_range() {
     let b = *hole().target();
     let mut t = 0.0;
     let mut crossed = None;
-    // The axial push rises from 4.75 N to 5.2 N over 100 ms (inside the 0.5 N settling
-    // tolerance of its start, so the contact counts as settled from 50 ms on, below the
-    // preload), then holds.
+    // The axial push rises from 4.9 N to 5.35 N over 100 ms (inside the settling tolerance of
+    // its start, 10 % of 4.9 N, so the contact counts as settled from 50 ms on, below the
+    // preload), then holds. In range means 0.2 N inside (F_preload, F_max): above 5.2 N.
+    let margin = MspConfig::default().exploration.preload_margin_n;
     for n in 0..400 {
-        let f = 4.75 + (0.45 * n as f64 / 100.0).min(0.45);
-        if f > 5.0 && crossed.is_none() {
+        let f = 4.9 + (0.45 * n as f64 / 100.0).min(0.45);
+        if f > 5.0 + margin && crossed.is_none() {
             crossed = Some(t);
         }
         c.step(&frame(t, b, Vector2::new(-f, 0.0))).unwrap();
@@ -274,7 +275,10 @@ fn a_force_rising_through_the_preload_decides_only_after_holding_in_range() {
     assert!(!settled.is_empty(), "{:?}", c.log());
     // The first settled exploration comes below the preload (a verdict of Unfinish); the one
     // that can finish comes once the force has held above the preload for 50 ms.
-    let finishing: Vec<_> = settled.iter().filter(|r| -r.f_e[0] > 5.0).collect();
+    let finishing: Vec<_> = settled
+        .iter()
+        .filter(|r| -r.f_e[0] > 5.0 + margin)
+        .collect();
     assert_eq!(finishing.len(), 1, "{settled:?}");
     assert!(
         finishing[0].t >= crossed + 0.05 - 1e-9,
@@ -367,4 +371,33 @@ fn the_corrections_steer_the_target_and_leave_the_prior_to_the_filter() {
         "as printed (44)"
     );
     assert_ne!(r.corrected, r.estimate, "the corrections moved something");
+}
+
+#[test]
+fn the_tare_removes_the_sensor_offset_measured_in_free_space() {
+    use rand_distr::{Distribution, Normal};
+    let mut c = msp(MspConfig::default());
+    let bias = Vector2::new(0.5, -0.4);
+    let normal = Normal::new(0.0, 0.3).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut noisy =
+        |f: Vector2<f64>| f + bias + Vector2::new(normal.sample(&mut rng), normal.sample(&mut rng));
+    let start = Vector2::new(0.0, 0.0);
+    for n in 0..30 {
+        c.step(&frame(n as f64 * DT, start, noisy(Vector2::zeros())))
+            .unwrap();
+    }
+    // 20 samples of 0.3 N noise: the offset within 4 standard errors (0.27 N).
+    let offset = *c.tare_offset();
+    assert!(
+        (offset - bias).amax() < 4.0 * 0.3 / 20f64.sqrt(),
+        "{offset:?}"
+    );
+    assert_eq!(c.explorations(), 0);
+    // A contact at the first frame is no offset: the tare ends with nothing measured.
+    let mut d = msp(MspConfig::default());
+    let b = *hole().target();
+    d.step(&frame(0.0, b, Vector2::new(-6.5, 0.0))).unwrap();
+    d.step(&frame(DT, b, Vector2::new(-6.5, 0.0))).unwrap();
+    assert_eq!(d.tare_offset(), &Vector2::zeros());
 }

@@ -52,6 +52,7 @@ pub fn world_config(spec: &RunSpec) -> WorldConfig {
     wc.object.motion.frequency_hz = spec.frequency_hz;
     wc.sensors.force_torque.noise_std_n = spec.ft_noise_n;
     wc.sensors.force_torque.bias_n = [spec.ft_bias_n; 2];
+
     wc.sensors.camera.noise_std_m = spec.vision_noise_mm * 1e-3;
     wc.sensors.camera.dropout_probability = spec.vision_dropout;
     if let Ok(t) = task(&s) {
