@@ -5,8 +5,9 @@
 //! guard depth is where, along the insertion axis, the tool's line first meets the estimated
 //! hole (the face beside the mouth, or a wall inside it), moved out by a stand-off and by a
 //! margin of standard deviations of the estimate ([`guard_depth`]). The reference of the
-//! Cartesian controller moves at `free_speed_m_s` until its goal passes the guard depth or a
-//! contact is felt, and at `contact_speed_m_s` from then on ([`GuardedApproach::speed`]).
+//! Cartesian controller moves at `free_speed_m_s`, braking so that the command `X_c` reaches
+//! the guard depth at `contact_speed_m_s`, and at `contact_speed_m_s` once the command has
+//! passed it or a contact is felt ([`GuardedApproach::speed`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -34,28 +35,23 @@ pub fn first_contact_depth(features: &HoleFeatures, lateral: f64) -> f64 {
 /// Depth past which the approach must be slow: the shallowest first contact of the tool's
 /// line (see [`first_contact_depth`]) over the lateral band `lateral +- k sigma_lateral`
 /// (the first contact depth is piecewise linear in the lateral position with its one maximum
-/// at `B`, so the band's ends bound it), less `k sigma_depth` and the stand-off. `sigma` are
-/// the standard deviations of the target `B` in `belief`.
+/// at `B`, so the band's ends bound it), less `k sigma_depth` and the stand-off, with `k`
+/// and the stand-off from `config`. `sigma` are the standard deviations of the target `B` in
+/// `belief`.
 ///
 /// # Errors
-/// When the belief's mean is not a valid triangle, or `standoff_m` or `sigmas` is negative or
-/// not finite.
-pub fn guard_depth(
-    belief: &FeatureBelief,
-    lateral: f64,
-    standoff_m: f64,
-    sigmas: f64,
-) -> Result<f64> {
-    check_config("approach.standoff_m", standoff_m, 0.0, false)?;
-    check_config("approach.sigmas", sigmas, 0.0, false)?;
+/// When `config` is invalid, `lateral` is not finite, or the belief's mean is not a valid
+/// triangle.
+pub fn guard_depth(belief: &FeatureBelief, lateral: f64, config: &ApproachConfig) -> Result<f64> {
+    config.validate()?;
     msp_types::error::check_all_finite("approach.lateral", [lateral].iter())?;
     let features = HoleFeatures::from_vector(belief.mean())?;
     let cov = belief.covariance();
     let (s_depth, s_lateral) = (cov[(2, 2)].max(0.0).sqrt(), cov[(3, 3)].max(0.0).sqrt());
-    let band = sigmas * s_lateral;
+    let band = config.sigmas * s_lateral;
     let depth = first_contact_depth(&features, lateral - band)
         .min(first_contact_depth(&features, lateral + band));
-    Ok(depth - sigmas * s_depth - standoff_m)
+    Ok(depth - config.sigmas * s_depth - config.standoff_m)
 }
 
 /// Settings of the guarded approach.
@@ -168,20 +164,19 @@ impl GuardedApproach {
     }
 
     /// The speed limit for this control period, given the depth the tool is heading to
-    /// (`depth_m`: the command's, or the approach target's) and the measured force magnitude
+    /// (`depth_m`: the command's) and the measured force magnitude
     /// (`force_n`), m/s: the free speed, braking to arrive at the guard depth at the contact
     /// speed (`v = min(v_free, sqrt(v_contact^2 + 2 a (guard - depth)))`), and the contact
     /// speed once the depth has passed the guard or a contact was felt.
     pub fn speed(&mut self, depth_m: f64, force_n: f64) -> f64 {
-        let goal_depth_m = depth_m;
         let c = &self.config;
-        if !self.engaged && (goal_depth_m >= self.guard_depth_m || force_n >= c.contact_force_n) {
+        if !self.engaged && (depth_m >= self.guard_depth_m || force_n >= c.contact_force_n) {
             self.engaged = true;
         }
         if self.engaged {
             return c.contact_speed_m_s;
         }
-        let to_go = (self.guard_depth_m - goal_depth_m).max(0.0);
+        let to_go = (self.guard_depth_m - depth_m).max(0.0);
         let braking =
             (c.contact_speed_m_s * c.contact_speed_m_s + 2.0 * c.brake_m_s2 * to_go).sqrt();
         braking.min(c.free_speed_m_s)
@@ -221,10 +216,15 @@ mod tests {
         )
         .unwrap();
         // Band +-3 mm about the axis: 56 mm; less 3 x 2 mm and 5 mm.
-        let g = guard_depth(&belief, 0.0, 5e-3, 3.0).unwrap();
+        let c = ApproachConfig::default();
+        let g = guard_depth(&belief, 0.0, &c).unwrap();
         assert!((g - (0.056 - 0.006 - 0.005)).abs() < 1e-12, "{g}");
-        assert!(guard_depth(&belief, 0.0, -1.0, 3.0).is_err());
-        assert!(guard_depth(&belief, f64::NAN, 0.0, 3.0).is_err());
+        let bad = ApproachConfig {
+            standoff_m: -1.0,
+            ..c
+        };
+        assert!(guard_depth(&belief, 0.0, &bad).is_err());
+        assert!(guard_depth(&belief, f64::NAN, &c).is_err());
     }
 
     #[test]

@@ -147,11 +147,6 @@ impl<const D: usize> ReferenceFilter<D> {
         self.max_speed
     }
 
-    /// The goal `x_g`: the rate-limited point the filter chases (it leads the reference).
-    pub fn goal(&self) -> &SVector<f64, D> {
-        &self.goal
-    }
-
     /// Restarts at rest at `x0`.
     pub fn reset(&mut self, x0: SVector<f64, D>) {
         self.goal = x0;

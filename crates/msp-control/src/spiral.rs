@@ -3,9 +3,11 @@
 //!
 //! In the planar cross-section the spiral `r = pitch theta / (2 pi)` is seen through its
 //! lateral projection `r sin(theta)`, a sweep of growing amplitude. The phases:
-//! 1. **Approach**: the target advances along the insertion axis at `approach_speed`, on the
-//!    lateral line of the initial target (the estimate of the hole it is given), until the
-//!    measured force exceeds `contact_force_n` (the surface is found at the end's depth).
+//! 1. **Approach**: the target advances along the insertion axis at `approach_speed` (or, when
+//!    the inner controller has a [`crate::approach::GuardedApproach`], at the speed limit it
+//!    sets), on the lateral line of the initial target (the estimate of the hole it is given),
+//!    until the measured force exceeds `contact_force_n` (the surface is found at the end's
+//!    depth).
 //! 2. **Search**: the target sweeps laterally about the contact point while pushing with the
 //!    desired force, until the end has advanced `hole_drop` past the surface depth (the hole is
 //!    found), or the radius exceeds `max_radius` (the search restarts from the centre).
@@ -20,7 +22,6 @@ use serde::{Deserialize, Serialize};
 
 use msp_types::{Command, Controller, Decision, Robot, SensorFrame, TaskSpec};
 
-use crate::approach::GuardedApproach;
 use crate::cartesian::CartesianController;
 use crate::error::{ControlError, Result, check_config};
 
@@ -120,7 +121,6 @@ pub struct SpiralSearch<R, const N: usize> {
     start: Option<(f64, SVector<f64, 2>)>,
     /// The approach's target depth and the time it was advanced to, m and s.
     carrot: Option<(f64, f64)>,
-    approach: Option<GuardedApproach>,
 }
 
 impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
@@ -142,15 +142,7 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
             phase: SpiralPhase::Approach,
             start: None,
             carrot: None,
-            approach: None,
         })
-    }
-
-    /// The same search with a guarded approach: the approach's target advances at the
-    /// approach's free speed until its guard depth (or a contact), then at its contact speed.
-    pub fn with_approach(mut self, approach: GuardedApproach) -> Self {
-        self.approach = Some(approach);
-        self
     }
 
     /// The current phase.
@@ -182,10 +174,12 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
                     };
                     return frame.x_end;
                 }
+                // With a guarded approach on `inner`, the approach target advances at the speed
+                // limit that approach last set (one guard, in one place); without, at
+                // `approach_speed`.
                 let (depth, t) = *self.carrot.get_or_insert((x_start[0], t_start));
-                let heading = self.inner.command().x[0].max(depth);
-                let speed = match &mut self.approach {
-                    Some(a) => a.speed(heading, force),
+                let speed = match self.inner.approach() {
+                    Some(_) => self.inner.reference().max_speed(),
                     None => p.approach_speed,
                 };
                 let depth = depth + speed * (frame.t - t).max(0.0);

@@ -8,9 +8,9 @@
 //! the corrections (16)-(45), then the fusion decision (46)-(56):
 //!
 //! ```text
-//! prior N(mu^{t-1}, Sigma^{t-1})  --estimate-->  X_d0, Sigma  --correct-->  mu_z^t, X_e^t --> target
-//!        ^                             |                                             
-//!        +---- next prior N(X_d0, Sigma) (default; N(mu_z^t, Sigma) as printed) --------> decide
+//! prior N(mu^{t-1}, Sigma^{t-1}) --estimate--> X_d0, Sigma --correct--> mu_z^t, X_e^t --> target
+//!        ^                                        |
+//!        +-- next prior N(X_d0, Sigma) (default; N(mu_z^t, Sigma) as printed) --> decide
 //! ```
 //!
 //! By default ([`CorrectionPlacement::Target`]) the corrections steer the commanded target
@@ -19,8 +19,8 @@
 //! corrections uses the previous exploration's decision (the current one is made after them).
 //! The F/T reading is tared over the first `tare_s` and low-passed; settling and the preload
 //! are judged on the filtered axial force. A [`crate::approach::GuardedApproach`] on the inner
-//! controller has its guard moved to each new estimate. On an estimator error (no particle explains the measurement) the previous
-//! estimate is kept and its covariance widened. A safety layer retreats along the insertion
+//! controller has its guard moved to each new estimate. On an estimator error (no particle
+//! explains the measurement) the previous estimate is kept and its covariance widened. A safety layer retreats along the insertion
 //! axis whenever the measured force reaches `F_max`, and re-explores instead of pushing.
 
 use nalgebra::Vector2;
@@ -80,9 +80,10 @@ pub struct ExplorationConfig {
 
 impl Default for ExplorationConfig {
     /// 2 N on, 1 N off, the axial force (low-passed with a 5 ms time constant) settled within
-    /// 0.3 N or 10 % and in range 0.2 N inside `(F_preload, F_max)` for 50 ms (the plant's ground-truth dwell, so a decision is judged on the
-    /// same footing), first touch 5 ms after onset, 0.5 mm between explorations in one
-    /// contact, at rest below 2 mm/s, stall after 0.2 s, at least 20 ms between explorations.
+    /// 0.3 N or 10 % and in range 0.2 N inside `(F_preload, F_max)` for 50 ms (the plant's
+    /// ground-truth dwell, so a decision is judged on the same footing), first touch 5 ms
+    /// after onset, 0.5 mm between explorations in one contact, at rest below 2 mm/s, stall
+    /// after 0.2 s, at least 20 ms between explorations.
     fn default() -> Self {
         Self {
             contact_on_n: 2.0,
@@ -804,26 +805,17 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
     /// belief, on the lateral line of the current target.
     fn move_guard(&mut self) {
         let lateral = self.inner.target()[1];
-        if let Some(config) = self.inner.approach().map(|a| *a.config()) {
-            // A mean that is not a valid triangle (possible in principle for a widely spread
-            // cloud) keeps the old guard.
-            if let (Ok(depth), Some(a)) = (
-                crate::approach::guard_depth(
-                    &self.belief,
-                    lateral,
-                    config.standoff_m,
-                    config.sigmas,
-                ),
-                self.inner.approach_mut(),
-            ) {
-                a.set_guard_depth(depth);
-            }
+        let Some(config) = self.inner.approach().map(|a| *a.config()) else {
+            return;
+        };
+        // A mean that is not a valid triangle (possible in principle for a widely spread
+        // cloud) keeps the old guard.
+        if let (Ok(depth), Some(a)) = (
+            crate::approach::guard_depth(&self.belief, lateral, &config),
+            self.inner.approach_mut(),
+        ) {
+            a.set_guard_depth(depth);
         }
-    }
-
-    /// The filtered force the settling and preload tests read, N.
-    pub fn filtered_force(&self) -> &Vector2<f64> {
-        &self.filtered_force
     }
 
     fn corrector_target(&self) -> &nalgebra::Vector2<f64> {

@@ -12,7 +12,7 @@
 
 use core::fmt;
 
-use msp_types::{FeatureBelief, FeatureVector, HoleFeatures, SensorFrame};
+use msp_types::{FeatureBelief, FeatureVector, HoleFeatures, SensorFrame, feature_covariance};
 use nalgebra::{Matrix6, Vector2};
 use rand::Rng;
 
@@ -67,24 +67,6 @@ impl Estimate {
     }
 }
 
-/// `Sigma_Delta` of (6): `diag(s_corner^2) + T diag(s_shared^2) T^T`, `T = [I; I; I]` the
-/// map of one translation onto the three corners (symmetric positive semidefinite; definite
-/// whenever every per-corner entry is positive).
-fn random_walk_covariance(config: &EstimatorConfig) -> Matrix6<f64> {
-    let s = config.random_walk_std_m;
-    let t = config.translation_walk_std_m;
-    Matrix6::from_fn(|i, j| {
-        let corner = if i == j { s[i] * s[i] } else { 0.0 };
-        // Same axis (both depth or both lateral), any two corners: the shared translation.
-        let shared = if i % 2 == j % 2 {
-            t[i % 2] * t[i % 2]
-        } else {
-            0.0
-        };
-        corner + shared
-    })
-}
-
 /// The interactive-exploration estimator of section 3.1.
 pub struct Estimator {
     config: EstimatorConfig,
@@ -126,7 +108,8 @@ impl Estimator {
     pub fn new(config: EstimatorConfig) -> Result<Self> {
         config.validate()?;
         let n = config.particles;
-        let sigma_delta = random_walk_covariance(&config);
+        let sigma_delta =
+            feature_covariance(&config.random_walk_std_m, &config.translation_walk_std_m);
         Ok(Self {
             position: config.position.build()?,
             force: ForceCone::new(&config.force)?,
@@ -148,7 +131,8 @@ impl Estimator {
     }
 
     /// The random-walk covariance `Sigma_Delta` of (6): the per-corner part plus the shared
-    /// translation (see [`EstimatorConfig::translation_walk_std_m`]).
+    /// translation ([`msp_types::feature_covariance`] of
+    /// [`EstimatorConfig::random_walk_std_m`] and [`EstimatorConfig::translation_walk_std_m`]).
     pub fn sigma_delta(&self) -> &Matrix6<f64> {
         &self.sigma_delta
     }

@@ -5,7 +5,7 @@
 //! sliding-mode inner loop of (63)-(66) with `M-bar` of (69). None of them sees the plant's
 //! `M(q)`; they get the arm's kinematics (the [`msp_types::Robot`] trait) and sensor frames.
 
-use nalgebra::{Matrix6, Vector2, Vector6};
+use nalgebra::{Vector2, Vector6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -17,7 +17,9 @@ use msp_control::{
 };
 use msp_estimate::{Integration, SamplerKind};
 use msp_plant::{Arm4, WorkpieceConfig, World, WorldConfig, planar_world_at};
-use msp_types::{Command, Controller, Decision, FeatureBelief, SensorFrame, TaskSpec};
+use msp_types::{
+    Command, Controller, Decision, FeatureBelief, SensorFrame, TaskSpec, feature_covariance,
+};
 
 use crate::error::{Result, ScenarioError};
 use crate::setting::ControlSetting;
@@ -52,7 +54,6 @@ pub fn world_config(spec: &RunSpec) -> WorldConfig {
     wc.object.motion.frequency_hz = spec.frequency_hz;
     wc.sensors.force_torque.noise_std_n = spec.ft_noise_n;
     wc.sensors.force_torque.bias_n = [spec.ft_bias_n; 2];
-
     wc.sensors.camera.noise_std_m = spec.vision_noise_mm * 1e-3;
     wc.sensors.camera.dropout_probability = spec.vision_dropout;
     if let Ok(t) = task(&s) {
@@ -92,12 +93,8 @@ pub fn initial_belief(spec: &RunSpec, world: &World<Arm4, 4>) -> Result<FeatureB
             FeatureBelief::diagonal(mean, Vector6::repeat(sigma)).map_err(fail)
         }
         Uncertainty::Rigid => {
-            let shape = SHAPE_STD_M * SHAPE_STD_M;
-            let covariance = Matrix6::from_fn(|i, j| {
-                let shared = if i % 2 == j % 2 { sigma * sigma } else { 0.0 };
-                shared + if i == j { shape } else { 0.0 }
-            });
-            FeatureBelief::new(mean, covariance).map_err(fail)
+            FeatureBelief::new(mean, feature_covariance(&[SHAPE_STD_M; 6], &[sigma; 2]))
+                .map_err(fail)
         }
     }
 }
@@ -124,8 +121,7 @@ pub fn approach(spec: &RunSpec, belief: &FeatureBelief) -> Result<GuardedApproac
         contact_speed_m_s: spec.tuned().approach_speed_mm_s * 1e-3,
         ..ApproachConfig::default()
     };
-    let lateral = belief.mean()[3];
-    guard_depth(belief, lateral, config.standoff_m, config.sigmas)
+    guard_depth(belief, belief.mean()[3], &config)
         .and_then(|depth| GuardedApproach::new(config, depth))
         .map_err(|e| ScenarioError::Build {
             scenario: spec.scenario.clone(),
@@ -341,9 +337,7 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
                 approach_speed: max_speed,
                 ..SpiralParams::default()
             };
-            let c = SpiralSearch::new(inner, params, task)
-                .map_err(|e| fail("spiral", &e))?
-                .with_approach(guarded);
+            let c = SpiralSearch::new(inner, params, task).map_err(|e| fail("spiral", &e))?;
             AnyController::Spiral(Box::new(c))
         }
     };

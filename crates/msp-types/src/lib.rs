@@ -50,7 +50,7 @@ pub use gaussian::{FeatureBelief, Gaussian};
 pub use robot::{Dynamics, Robot};
 pub use sensor::{SensorFrame, Vision};
 pub use task::TaskSpec;
-pub use triangle::{FeatureVector, HoleFeatures, Triangle};
+pub use triangle::{FeatureVector, HoleFeatures, Triangle, feature_covariance};
 
 /// The README's example, run as a doctest.
 #[cfg(doctest)]

@@ -5,7 +5,7 @@
 //! the rim, `A` on the +axis-1 side. A valid hole triangle has `B` deeper than both rim
 //! vertices and laterally between them, so both wall angles lie in `(0, pi/2)`.
 
-use nalgebra::{SVector, Vector2, Vector6};
+use nalgebra::{Matrix6, SVector, Vector2, Vector6};
 use serde::{Deserialize, Serialize};
 
 use crate::contact::Wall;
@@ -14,6 +14,29 @@ use crate::error::{Error, Result, check_all_finite};
 /// The 6-vector of planar features `[A1, A2, B1, B2, C1, C2]` (the estimator's state; the
 /// paper's "element 3" is `B1`, index 2 here).
 pub type FeatureVector = Vector6<f64>;
+
+/// The covariance of the features when each coordinate `[A1, A2, B1, B2, C1, C2]` varies on
+/// its own by `corner_std_m` and the whole triangle moves by one translation of
+/// `translation_std_m` per axis `[depth, lateral]`: `diag(s_c^2) + T diag(s_t^2) T^T` with
+/// `T = [I; I; I]` (6 x 2), the map of one translation onto the three corners. Symmetric
+/// positive semidefinite; definite whenever every `corner_std_m` entry is non-zero. Any
+/// difference of corners (the shape) carries the per-corner variance alone.
+pub fn feature_covariance(corner_std_m: &[f64; 6], translation_std_m: &[f64; 2]) -> Matrix6<f64> {
+    Matrix6::from_fn(|i, j| {
+        let corner = if i == j {
+            corner_std_m[i] * corner_std_m[i]
+        } else {
+            0.0
+        };
+        // Same axis (both depth or both lateral), any two corners: the shared translation.
+        let shared = if i % 2 == j % 2 {
+            translation_std_m[i % 2] * translation_std_m[i % 2]
+        } else {
+            0.0
+        };
+        corner + shared
+    })
+}
 
 /// The planar hole features `X_d = [P^a P^b P^c]` of (1), `D = 2`.
 pub type HoleFeatures = Triangle<2>;
