@@ -109,7 +109,7 @@ impl Method {
                 ..defaults
             },
             Method::MspRigid => Tuned {
-                approach_speed_mm_s: 60.0,
+                approach_speed_mm_s: 20.0,
                 ..defaults
             },
             Method::VariableImpedance => Tuned {
@@ -117,7 +117,7 @@ impl Method {
                 ..defaults
             },
             Method::Spiral => Tuned {
-                spiral_pitch_mm: 0.5,
+                spiral_pitch_mm: 2.0,
                 ..defaults
             },
         }
