@@ -4,7 +4,8 @@
 //!
 //! The setting used here (stated, not tuned per case): the experiment impedance of 5.2.1
 //! (`M_d = 0.2`, `B_d = 101`, `K_d = 300`) with the sliding mode at a scaled `lambda = 2000`
-//! (`phi = K-hat / lambda`), plant and control step 2 us, contact stiffness 1e5 N/m, the
+//! (`phi = K-hat / lambda`), the controller at 50 us (`lambda T = 0.1`) on a 50 us plant
+//! step (the matrix's scaled setting), contact stiffness 1e5 N/m, the
 //! reference approaching at 30 mm/s, `F_d = 6.5` N, and the random walk `Sigma_Delta` of (6)
 //! set to the platform's peak speed times one settling time. The inner loop must track faster
 //! than the outer force loop closes (`B_d / (k + K_d)` = 1 ms here); see docs/equations.md.
@@ -21,7 +22,10 @@ use nalgebra::{Matrix4, Vector2, Vector4, Vector6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-const DT: f64 = 2e-6;
+/// The plant's step, s.
+const PLANT_STEP: f64 = 50e-6;
+/// The controller's period (the pliability model and the sliding mode), s.
+const DT: f64 = 50e-6;
 const STIFFNESS: f64 = 1e5;
 const DURATION_S: f64 = 5.0;
 
@@ -40,7 +44,7 @@ struct Run {
 fn insert(seed: u64, error: Vector2<f64>, amplitude_m: f64, frequency_hz: f64) -> Run {
     let mut wc = WorldConfig {
         seed,
-        dt_s: DT,
+        dt_s: PLANT_STEP,
         ..WorldConfig::default()
     };
     wc.contact.stiffness_n_m = STIFFNESS;
@@ -95,8 +99,7 @@ fn insert(seed: u64, error: Vector2<f64>, amplitude_m: f64, frequency_hz: f64) -
     .unwrap();
 
     let options = SimulateOptions {
-        control_period_steps: 1,
-        trace_every_steps: 50,
+        trace_every_steps: 1,
         trace_capacity: 100_000,
     };
     let record = simulate(&mut world, &mut msp, DURATION_S, &options).unwrap();

@@ -141,3 +141,134 @@ fn the_contact_term_cancels_the_load_and_the_printed_sign_tracks_worse() {
     // values of 0.07-0.10 m over the hole).
     assert!(sv_cancel > 0.05, "{sv_cancel}");
 }
+
+/// A 5 mm circle at 1 Hz in front of `x0`, at time `t`.
+fn circle(x0: Vector2<f64>, t: f64) -> Vector2<f64> {
+    let w = core::f64::consts::TAU;
+    x0 - Vector2::new(0.005, 0.0) + Vector2::new((w * t).cos() - 1.0, (w * t).sin()) * 0.005
+}
+
+/// The outer loop of a position-controlled robot: its target on the circle, `X_c` sent as a
+/// position command at the controller's period.
+struct CircleAtRobotPeriod {
+    x0: Vector2<f64>,
+    inner: CartesianController<msp::plant::Arm4, 4, 2>,
+}
+
+impl msp::types::Controller<4, 2> for CircleAtRobotPeriod {
+    type Error = msp::control::ControlError;
+    fn step(
+        &mut self,
+        frame: &msp::types::SensorFrame<4, 2>,
+    ) -> Result<msp::types::Command<4, 2>, Self::Error> {
+        self.inner.set_target(circle(self.x0, frame.t))?;
+        self.inner.compute(frame)
+    }
+    fn period_s(&self) -> f64 {
+        msp::types::Controller::period_s(&self.inner)
+    }
+}
+
+/// Follows the circle through the drive: the reference filter at a robot's 1 ms period sends
+/// `X_c` as position commands, the sliding mode follows them at `drive_period` on a
+/// `plant_step` plant; returns the largest distance of the end from the drive's interpolated reference
+/// and from the command itself after 0.5 s.
+fn drive_tracking(plant_step: f64, drive_period: f64) -> (f64, f64) {
+    use msp::control::SlidingDrive;
+    use msp::plant::{SimulateOptions, simulate_observed};
+    let wc = WorldConfig {
+        dt_s: plant_step,
+        ..WorldConfig::default()
+    };
+    let mut world = planar_world(&wc, 0.02).unwrap();
+    let x0 = world.frame().x_end;
+    let q0 = world.frame().q;
+    let filter = ReferenceFilter::new(200.0, 1e-3, x0).unwrap();
+    let inner = CartesianController::new(
+        world.robot().clone(),
+        Compliance::Rigid(filter),
+        InnerLoop::PositionServo,
+        x0,
+        Vector2::zeros(),
+    )
+    .unwrap();
+    let outer = CircleAtRobotPeriod { x0, inner };
+    let sm = SlidingMode::new(SlidingModeGains::paper().with_lambda(2000.0), m_bar(), q0).unwrap();
+    let mut drive = SlidingDrive::new(world.robot().clone(), sm, outer, drive_period).unwrap();
+    // The observer runs at every trace sample, so the trace holds every plant step.
+    let options = SimulateOptions {
+        trace_every_steps: 1,
+        trace_capacity: (2.0 / plant_step) as usize + 1,
+    };
+    let (mut to_reference, mut to_command) = (0.0_f64, 0.0_f64);
+    simulate_observed(&mut world, &mut drive, 2.0, &options, |w, d| {
+        let t = w.truth();
+        if t.t > 0.5 {
+            to_reference = to_reference.max((d.reference().x - t.x_end).norm());
+            to_command = to_command.max((d.outer().inner.command().x - t.x_end).norm());
+        }
+    })
+    .unwrap();
+    (to_reference, to_command)
+}
+
+#[test]
+fn the_drive_follows_position_commands_at_a_robot_period_on_the_arm() {
+    let (coarse_ref, coarse_cmd) = drive_tracking(50e-6, 50e-6);
+    let (fine_ref, fine_cmd) = drive_tracking(25e-6, 50e-6);
+    eprintln!(
+        "drive: max |X_ref - X_end| = {:.2} / {:.2} um, |X_c - X_end| = {:.1} / {:.1} um \
+         at 50 / 25 us plant steps",
+        coarse_ref * 1e6,
+        fine_ref * 1e6,
+        coarse_cmd * 1e6,
+        fine_cmd * 1e6
+    );
+    // The sliding mode holds its interpolated reference closely; the command itself leads by
+    // one period of interpolation: the circle's 31 mm/s times 1 ms, about 31 um.
+    assert!(
+        coarse_ref < 20e-6 && fine_ref < 20e-6,
+        "{coarse_ref} {fine_ref}"
+    );
+    assert!(coarse_cmd < 60e-6 && coarse_cmd > 15e-6, "{coarse_cmd}");
+    assert!(
+        (coarse_cmd - fine_cmd).abs() < 0.1 * coarse_cmd,
+        "{coarse_cmd} vs {fine_cmd}"
+    );
+    // A drive period that is not a whole number of plant steps is refused by the plant.
+    let wc = WorldConfig {
+        dt_s: 30e-6,
+        ..WorldConfig::default()
+    };
+    let mut world = planar_world(&wc, 0.02).unwrap();
+    let x0 = world.frame().x_end;
+    let inner = CartesianController::new(
+        world.robot().clone(),
+        Compliance::Rigid(ReferenceFilter::new(200.0, 1e-3, x0).unwrap()),
+        InnerLoop::PositionServo,
+        x0,
+        Vector2::zeros(),
+    )
+    .unwrap();
+    let sm = SlidingMode::new(
+        SlidingModeGains::paper().with_lambda(2000.0),
+        m_bar(),
+        world.frame().q,
+    )
+    .unwrap();
+    let mut drive = msp::control::SlidingDrive::new(
+        world.robot().clone(),
+        sm,
+        CircleAtRobotPeriod { x0, inner },
+        100e-6,
+    )
+    .unwrap();
+    let e = msp::plant::simulate(
+        &mut world,
+        &mut drive,
+        0.1,
+        &msp::plant::SimulateOptions::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("controller.period_s"), "{e}");
+}

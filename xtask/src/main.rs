@@ -6,6 +6,7 @@
 //! cargo xtask bench [FILTER]  the criterion benchmarks, medians to target/msp-bench.json
 //! cargo xtask scenarios       the scenario matrix, report in target/msp-report/
 //! cargo xtask merge           join sharded scenario runs into one report
+//! cargo xtask convergence     compare a matrix at two plant steps
 //! ```
 
 mod bench;
@@ -33,6 +34,7 @@ fn main() -> ExitCode {
         Some("bench") => bench::bench(&args[1..]),
         Some("scenarios") => scenarios::scenarios(&args[1..], &root()),
         Some("merge") => scenarios::merge(&args[1..], &root()),
+        Some("convergence") => scenarios::convergence(&args[1..]),
         Some("help" | "-h" | "--help") | None => {
             print!("{USAGE}{}", scenarios::USAGE);
             Ok(())

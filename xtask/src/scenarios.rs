@@ -15,9 +15,13 @@ pub const USAGE: &str = "\
       --seeds N         N seeds per grid point instead of the file's
       --shard I/N       only shard I of N (1-based), for job arrays; merge the shards after
       --threads N       worker threads (default: every core); results do not depend on it
+      --plant-step-divisor D   every run's plant step divided by D (the convergence
+                        study of docs/performance.md)
       --out DIR         report directory (default target/msp-report, or
                         target/msp-report/shard-I-of-N with --shard)
   merge --out DIR RUNS...   join shards' runs.jsonl (files or report directories) into one report
+  convergence COARSE FINE   compare two runs of one matrix at two plant steps (report
+                        directories or runs.jsonl), scenario by scenario; fails when one diverges
 ";
 
 fn value<'a>(args: &'a [String], i: &mut usize, flag: &str) -> Result<&'a str, String> {
@@ -83,6 +87,13 @@ pub fn scenarios(args: &[String], root: &Path) -> Result<(), String> {
                     })?;
             }
             "--out" => out = Some(PathBuf::from(value(args, &mut i, "--out")?)),
+            "--plant-step-divisor" => {
+                let v = value(args, &mut i, "--plant-step-divisor")?;
+                selection.plant_step_divisor =
+                    Some(v.parse().ok().filter(|n| *n > 0).ok_or_else(|| {
+                        format!("--plant-step-divisor expects a positive integer, got `{v}`")
+                    })?);
+            }
             other => return Err(format!("unknown option `{other}`\n\n{USAGE}")),
         }
         i += 1;
@@ -130,6 +141,40 @@ pub fn scenarios(args: &[String], root: &Path) -> Result<(), String> {
     write_report(&out, &results)
 }
 
+/// Reads a report directory's or a file's runs.
+fn read_runs(p: &Path) -> Result<Vec<msp_scenario::RunResult>, String> {
+    let file = if p.is_dir() {
+        p.join("runs.jsonl")
+    } else {
+        p.to_path_buf()
+    };
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+    report::from_jsonl(&text, &file.display().to_string()).map_err(|e| e.to_string())
+}
+
+pub fn convergence(args: &[String]) -> Result<(), String> {
+    let [coarse, fine] = args else {
+        return Err(format!(
+            "convergence needs two report directories\n\n{USAGE}"
+        ));
+    };
+    let c = msp_scenario::convergence::compare(
+        &read_runs(Path::new(coarse))?,
+        &read_runs(Path::new(fine))?,
+        &msp_scenario::convergence::Tolerance::default(),
+    );
+    println!("{}", c.table());
+    let diverging = c.diverging();
+    if diverging.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "scenarios outside the tolerance: {}",
+            diverging.join(", ")
+        ))
+    }
+}
+
 pub fn merge(args: &[String], root: &Path) -> Result<(), String> {
     let mut out = default_out(root);
     let mut inputs: Vec<PathBuf> = Vec::new();
@@ -149,16 +194,7 @@ pub fn merge(args: &[String], root: &Path) -> Result<(), String> {
     }
     let mut parts = Vec::new();
     for p in &inputs {
-        let file = if p.is_dir() {
-            p.join("runs.jsonl")
-        } else {
-            p.clone()
-        };
-        let text =
-            std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
-        parts.push(
-            report::from_jsonl(&text, &file.display().to_string()).map_err(|e| e.to_string())?,
-        );
+        parts.push(read_runs(p)?);
     }
     let merged = report::merge(parts).map_err(|e| e.to_string())?;
     write_report(&out, &merged)

@@ -217,6 +217,11 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> Controller<N, D>
     fn step(&mut self, frame: &SensorFrame<N, D>) -> Result<Command<N, D>> {
         self.compute(frame)
     }
+
+    /// The period the compliance models were discretised with.
+    fn period_s(&self) -> f64 {
+        self.reference().dt()
+    }
 }
 
 #[cfg(test)]

@@ -21,11 +21,13 @@
 
 pub mod approach;
 pub mod cartesian;
+pub mod drive;
 pub mod error;
 pub mod pliability;
 pub mod second_order;
 pub mod sliding;
 pub mod spiral;
+pub mod stability;
 pub mod strategy;
 #[cfg(test)]
 mod test_stage;
@@ -33,11 +35,13 @@ pub mod variable;
 
 pub use approach::{ApproachConfig, GuardedApproach, first_contact_depth, guard_depth};
 pub use cartesian::{CartesianController, Compliance, InnerLoop};
+pub use drive::SlidingDrive;
 pub use error::{ControlError, Result};
 pub use pliability::{CartesianReference, ImpedanceParams, PliabilityModel, ReferenceFilter};
 pub use second_order::SecondOrder;
 pub use sliding::{ContactCompensation, SlidingMode, SlidingModeGains, SlidingState};
 pub use spiral::{SpiralParams, SpiralPhase, SpiralSearch};
+pub use stability::ForceLoop;
 pub use strategy::{
     CorrectionPlacement, ExplorationConfig, ExplorationRecord, MspConfig, MspController, Trigger,
 };

@@ -52,7 +52,7 @@ impl<const D: usize> ImpedanceParams<D> {
     /// Checks that every entry is finite, `M_d > 0`, `B_d >= 0`, `K_d > 0`.
     ///
     /// # Errors
-    /// [`ControlError::Config`] naming the entry.
+    /// [`ControlError::Config`](crate::ControlError::Config) naming the entry.
     pub fn validate(&self) -> Result<()> {
         for i in 0..D {
             check_config(&format!("impedance.m_d[{i}]"), self.m_d[i], 0.0, true)?;
@@ -145,6 +145,11 @@ impl<const D: usize> ReferenceFilter<D> {
     /// The speed limit of the goal, m/s.
     pub fn max_speed(&self) -> f64 {
         self.max_speed
+    }
+
+    /// The period the filter is stepped at, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
     }
 
     /// Restarts at rest at `x0`.
@@ -270,7 +275,7 @@ impl<const D: usize> PliabilityModel<D> {
     /// strategy, `f_e` the measured contact force, `f_d` the desired force vector.
     ///
     /// # Errors
-    /// [`ControlError::Types`] naming the input that is not finite; the state is unchanged.
+    /// [`ControlError::Types`](crate::ControlError::Types) naming the input that is not finite; the state is unchanged.
     pub fn step(
         &mut self,
         x_e: &SVector<f64, D>,

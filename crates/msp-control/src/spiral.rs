@@ -251,6 +251,10 @@ impl<R: Robot<N, 2>, const N: usize> Controller<N, 2> for SpiralSearch<R, N> {
         self.inner.compute(frame)
     }
 
+    fn period_s(&self) -> f64 {
+        self.inner.period_s()
+    }
+
     fn decision(&self) -> Option<Decision> {
         Some(if self.phase == SpiralPhase::Done {
             Decision::Finish

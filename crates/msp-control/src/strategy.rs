@@ -58,6 +58,10 @@ pub struct ExplorationConfig {
     /// keep to count as in range, N: a force hovering at the preload (the true force rippling
     /// across it while its filtered reading stays above) never decides Finish.
     pub preload_margin_n: f64,
+    /// The margin grows to this many standard deviations of the axial force about its
+    /// filtered value (sensor noise and the force's own ripple, tracked over `settle_s`) when
+    /// that is wider than `preload_margin_n`: a noisy reading must hold the range by more.
+    pub ripple_sigmas: f64,
     /// Time constant of the first-order low-pass filter on the measured force that the
     /// settling test, the preload test and the settled exploration read, s (0: no filter).
     pub force_filter_s: f64,
@@ -80,7 +84,8 @@ pub struct ExplorationConfig {
 
 impl Default for ExplorationConfig {
     /// 2 N on, 1 N off, the axial force (low-passed with a 5 ms time constant) settled within
-    /// 0.3 N or 10 % and in range 0.2 N inside `(F_preload, F_max)` for 50 ms (the plant's
+    /// 0.3 N or 10 % and in range 0.5 N (or three standard deviations of its ripple) inside
+    /// `(F_preload, F_max)` for 50 ms (the plant's
     /// ground-truth dwell, so a decision is judged on the same footing), first touch 5 ms
     /// after onset, 0.5 mm between explorations in one contact, at rest below 2 mm/s, stall
     /// after 0.2 s, at least 20 ms between explorations.
@@ -90,7 +95,8 @@ impl Default for ExplorationConfig {
             contact_off_n: 1.0,
             settle_tolerance_n: 0.3,
             settle_relative: 0.1,
-            preload_margin_n: 0.2,
+            preload_margin_n: 0.5,
+            ripple_sigmas: 3.0,
             force_filter_s: 0.005,
             settle_s: 0.05,
             touch_delay_s: 0.005,
@@ -123,6 +129,7 @@ impl ExplorationConfig {
             0.0,
             true,
         )?;
+        check_config("exploration.ripple_sigmas", self.ripple_sigmas, 0.0, false)?;
         check_config(
             "exploration.settle_relative",
             self.settle_relative,
@@ -195,11 +202,17 @@ pub struct MspConfig {
     /// How long the F/T reading is averaged at the start (the tool in free space) into the
     /// offset subtracted from every later reading, s (0: no tare).
     pub tare_s: f64,
+    /// A Finish needs the estimated target `B` within this many standard deviations
+    /// (Mahalanobis, on `B`'s marginal of the initial belief) of the initial belief's `B`: an
+    /// estimate that ran off to explain a contact on the face beside the hole as the seat is
+    /// not credible enough to stop on (infinity: no gate).
+    pub finish_gate_sigmas: f64,
 }
 
 impl Default for MspConfig {
     /// The crates' defaults; widen by 2 on failure up to 20 mm standard deviation, retreat
-    /// 2 mm, log 4096 explorations, tare the F/T sensor over the first 20 ms.
+    /// 2 mm, log 4096 explorations, tare the F/T sensor over the first 20 ms, Finish only
+    /// with `B` within 3 standard deviations of the initial belief's.
     fn default() -> Self {
         Self {
             estimator: EstimatorConfig::default(),
@@ -212,6 +225,7 @@ impl Default for MspConfig {
             retreat_m: 2e-3,
             log_capacity: 4096,
             tare_s: 0.02,
+            finish_gate_sigmas: 3.0,
         }
     }
 }
@@ -326,6 +340,11 @@ pub struct MspController<R, G, const N: usize> {
     last_vision: Option<f64>,
     last_exploration_t: Option<f64>,
     in_range_since: Option<f64>,
+    /// Running variance of the axial force about its filtered value, N^2.
+    ripple_variance: f64,
+    /// `B` of the initial belief and the inverse of its marginal covariance (the Finish gate).
+    initial_target: Vector2<f64>,
+    initial_target_precision: nalgebra::Matrix2<f64>,
     decision: Option<Decision>,
     retreating: bool,
     log: Vec<ExplorationRecord>,
@@ -353,6 +372,25 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         check_config("msp.retreat_m", config.retreat_m, 0.0, false)?;
         check_config("msp.max_std_m", config.max_std_m, 0.0, true)?;
         check_config("msp.tare_s", config.tare_s, 0.0, false)?;
+        if config.finish_gate_sigmas.is_nan() || config.finish_gate_sigmas <= 0.0 {
+            return Err(ControlError::Config {
+                field: "msp.finish_gate_sigmas".into(),
+                value: config.finish_gate_sigmas,
+                requirement: "must be > 0 (infinity for no gate)",
+            });
+        }
+        let initial_target = Vector2::new(initial.mean()[2], initial.mean()[3]);
+        let initial_target_precision = initial
+            .covariance()
+            .fixed_view::<2, 2>(2, 2)
+            .into_owned()
+            .try_inverse()
+            .ok_or_else(|| {
+                ControlError::Types(msp_types::Error::NotPositiveDefinite {
+                    field: "initial.covariance[B]".into(),
+                    reason: "B's marginal must be invertible",
+                })
+            })?;
         let prior = msp_types::HoleFeatures::from_vector(initial.mean())?;
         let estimator = Estimator::new(config.estimator).map_err(|e| ControlError::Component {
             component: "estimator",
@@ -388,6 +426,9 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             last_vision: None,
             last_exploration_t: None,
             in_range_since: None,
+            ripple_variance: 0.0,
+            initial_target,
+            initial_target_precision,
             decision: None,
             retreating: false,
             log,
@@ -634,7 +675,17 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         // Only a settled contact can finish the task: a bounce, a stall or a camera frame says
         // nothing about a seated preload (the brief: decide once the contact has settled).
         let settled = matches!(trigger, Trigger::Settled(_));
-        let record = decision_record(&assessment, settled)?;
+        // And only once the filtered axial force has held inside the range (narrowed by the
+        // margin) for the settling time: a contact settled just below the range is explored,
+        // and its verdict is Unfinish whatever the fused masses say.
+        let held = self
+            .in_range_since
+            .is_some_and(|t0| now - t0 >= self.config.exploration.settle_s);
+        // And only with an estimate of `B` that stays credible against the initial belief.
+        let offset = estimated - self.initial_target;
+        let credible = offset.dot(&(self.initial_target_precision * offset))
+            <= self.config.finish_gate_sigmas * self.config.finish_gate_sigmas;
+        let record = decision_record(&assessment, settled && held && credible)?;
         // Only a settled contact's verdict is a decision: it stops the task on Finish, and
         // rule 1 of the next correction reads it (an unsettled contact's masses are logged).
         if settled {
@@ -698,7 +749,10 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
         // How long the filtered axial force has been inside (F_preload, F_max), narrowed by
         // the margin on both sides, tracked every step.
         let axial = -self.filtered_force[0];
-        let margin = self.config.exploration.preload_margin_n;
+        let e = &self.config.exploration;
+        let margin = e
+            .preload_margin_n
+            .max(e.ripple_sigmas * self.ripple_variance.sqrt());
         if axial > self.task.f_preload() + margin && axial < self.task.f_max() - margin {
             self.in_range_since.get_or_insert(frame.t);
         } else {
@@ -755,6 +809,10 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
         self.inner.compute(frame)
     }
 
+    fn period_s(&self) -> f64 {
+        self.inner.period_s()
+    }
+
     fn decision(&self) -> Option<Decision> {
         self.decision
     }
@@ -798,6 +856,14 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             _ => 1.0,
         };
         self.filtered_force += (frame.f_e - self.filtered_force) * alpha;
+        // The ripple about the filtered force, averaged over the settling time.
+        let window = self.config.exploration.settle_s;
+        let beta = match self.last_force_t {
+            Some(t0) if window > 0.0 => 1.0 - (-(frame.t - t0).max(0.0) / window).exp(),
+            _ => 1.0,
+        };
+        let d = frame.f_e[0] - self.filtered_force[0];
+        self.ripple_variance += (d * d - self.ripple_variance) * beta;
         self.last_force_t = Some(frame.t);
     }
 

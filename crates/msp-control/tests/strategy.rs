@@ -6,8 +6,8 @@
 mod common;
 use common::Stage;
 use msp_control::{
-    CartesianController, Compliance, ImpedanceParams, InnerLoop, MspConfig, MspController,
-    PliabilityModel, Trigger,
+    CartesianController, Compliance, ControlError, ImpedanceParams, InnerLoop, MspConfig,
+    MspController, PliabilityModel, Trigger,
 };
 use msp_types::{
     Contact, Controller, Decision, FeatureBelief, HoleFeatures, SensorFrame, TaskSpec, Wall,
@@ -23,7 +23,8 @@ fn hole() -> HoleFeatures {
     HoleFeatures::symmetric(Vector2::new(0.08, 0.0), 0.1244, 0.08).unwrap()
 }
 
-fn msp(config: MspConfig) -> MspController<Stage, ChaCha8Rng, 2> {
+/// The strategy on a stage at the true hole with `config`, or its construction error.
+fn try_msp(config: MspConfig) -> Result<MspController<Stage, ChaCha8Rng, 2>, ControlError> {
     let x0 = Vector2::new(0.0, 0.0);
     let model = PliabilityModel::new(ImpedanceParams::simulation(), 40.0, DT, x0).unwrap();
     let inner = CartesianController::new(
@@ -42,7 +43,10 @@ fn msp(config: MspConfig) -> MspController<Stage, ChaCha8Rng, 2> {
         initial,
         ChaCha8Rng::seed_from_u64(3),
     )
-    .unwrap()
+}
+
+fn msp(config: MspConfig) -> MspController<Stage, ChaCha8Rng, 2> {
+    try_msp(config).unwrap()
 }
 
 fn frame(t: f64, x: Vector2<f64>, f: Vector2<f64>) -> SensorFrame<2, 2> {
@@ -225,26 +229,7 @@ fn bad_frames_and_configs_are_errors() {
     assert!(e.to_string().contains("frame.f_e[1]"), "{e}");
     let mut cfg = MspConfig::default();
     cfg.exploration.contact_off_n = 3.0;
-    let x0 = Vector2::zeros();
-    let model = PliabilityModel::new(ImpedanceParams::simulation(), 40.0, DT, x0).unwrap();
-    let inner = CartesianController::new(
-        Stage,
-        Compliance::Impedance(model),
-        InnerLoop::PositionServo,
-        x0,
-        x0,
-    )
-    .unwrap();
-    let initial = FeatureBelief::diagonal(hole().to_vector(), Vector6::repeat(1e-3)).unwrap();
-    let e = MspController::new(
-        inner,
-        cfg,
-        TaskSpec::default(),
-        initial,
-        ChaCha8Rng::seed_from_u64(0),
-    )
-    .err()
-    .unwrap();
+    let e = try_msp(cfg).err().unwrap();
     assert!(e.to_string().contains("exploration.contact_off_n"), "{e}");
 }
 
@@ -254,12 +239,14 @@ fn a_force_rising_through_the_preload_decides_only_after_holding_in_range() {
     let b = *hole().target();
     let mut t = 0.0;
     let mut crossed = None;
-    // The axial push rises from 4.9 N to 5.35 N over 100 ms (inside the settling tolerance of
-    // its start, 10 % of 4.9 N, so the contact counts as settled from 50 ms on, below the
-    // preload), then holds. In range means 0.2 N inside (F_preload, F_max): above 5.2 N.
+    // The axial push rises from 5.2 N to 5.7 N over 100 ms (inside the settling tolerance of
+    // its start, 10 % of 5.2 N, so the contact counts as settled from 50 ms on, above the
+    // preload but short of the range), then holds. In range means 0.5 N inside
+    // (F_preload, F_max): above 5.5 N.
     let margin = MspConfig::default().exploration.preload_margin_n;
+    assert_eq!(margin, 0.5);
     for n in 0..400 {
-        let f = 4.9 + (0.45 * n as f64 / 100.0).min(0.45);
+        let f = 5.2 + (0.5 * n as f64 / 100.0).min(0.5);
         if f > 5.0 + margin && crossed.is_none() {
             crossed = Some(t);
         }
@@ -273,8 +260,9 @@ fn a_force_rising_through_the_preload_decides_only_after_holding_in_range() {
         .filter(|r| matches!(r.trigger, Trigger::Settled(_)))
         .collect();
     assert!(!settled.is_empty(), "{:?}", c.log());
-    // The first settled exploration comes below the preload (a verdict of Unfinish); the one
-    // that can finish comes once the force has held above the preload for 50 ms.
+    // The first settled exploration comes short of the range (a verdict of Unfinish, though
+    // the force is above the preload); the one that can finish comes once the force has held
+    // inside the range for 50 ms.
     let finishing: Vec<_> = settled
         .iter()
         .filter(|r| -r.f_e[0] > 5.0 + margin)
@@ -288,7 +276,7 @@ fn a_force_rising_through_the_preload_decides_only_after_holding_in_range() {
     assert_eq!(
         settled[0].decision.decision(),
         Decision::Unfinish,
-        "below the preload"
+        "short of the range"
     );
 }
 
@@ -400,4 +388,56 @@ fn the_tare_removes_the_sensor_offset_measured_in_free_space() {
     d.step(&frame(0.0, b, Vector2::new(-6.5, 0.0))).unwrap();
     d.step(&frame(DT, b, Vector2::new(-6.5, 0.0))).unwrap();
     assert_eq!(d.tare_offset(), &Vector2::zeros());
+}
+
+/// A seated tool's frames at 1 kHz for 0.3 s: an axial push of `mean_n` with Gaussian noise of
+/// `noise_n`, drawn from `seed`; whether it decided Finish.
+fn seat_decides(config: MspConfig, mean_n: f64, noise_n: f64, seed: u64) -> bool {
+    use rand_distr::{Distribution, Normal};
+    let mut c = msp(config);
+    let b = *hole().target();
+    let normal = Normal::new(0.0, noise_n).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for n in 0..300 {
+        let f = Vector2::new(-mean_n + normal.sample(&mut rng), 0.0);
+        c.step(&frame(n as f64 * DT, b, f)).unwrap();
+    }
+    c.decision() == Some(Decision::Finish)
+}
+
+#[test]
+fn a_noisy_reading_must_hold_the_range_by_three_standard_deviations_of_its_ripple() {
+    // 0.5 N of noise: the margin is 1.5 N, so a mean of 6.0 N (1 N above the preload, twice
+    // the fixed margin) never decides, and 7.0 N does.
+    for seed in 0..5 {
+        assert!(
+            !seat_decides(MspConfig::default(), 6.0, 0.5, seed),
+            "{seed}"
+        );
+        assert!(seat_decides(MspConfig::default(), 7.0, 0.5, seed), "{seed}");
+    }
+    // The negative control: without the ripple term the 6.0 N seat decides.
+    let mut config = MspConfig::default();
+    config.exploration.ripple_sigmas = 0.0;
+    assert!(seat_decides(config, 6.0, 0.5, 0));
+}
+
+#[test]
+fn a_finish_needs_an_estimate_of_b_credible_against_the_initial_belief() {
+    // The default gate (3 standard deviations) lets a seat at the believed B finish; a gate
+    // so narrow that any update of the estimate leaves it never does.
+    assert!(seat_decides(MspConfig::default(), 6.5, 0.05, 0));
+    let narrow = MspConfig {
+        finish_gate_sigmas: 1e-6,
+        ..MspConfig::default()
+    };
+    assert!(!seat_decides(narrow, 6.5, 0.05, 0));
+    for bad in [0.0, -1.0, f64::NAN] {
+        let config = MspConfig {
+            finish_gate_sigmas: bad,
+            ..MspConfig::default()
+        };
+        let e = try_msp(config).err().unwrap();
+        assert!(e.to_string().contains("msp.finish_gate_sigmas"), "{e}");
+    }
 }

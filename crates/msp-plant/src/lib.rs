@@ -60,8 +60,8 @@ pub use error::{PlantError, Result};
 pub use object::{ObjectConfig, ObjectPose, PlatformMotion};
 pub use sensor::{CameraConfig, EncoderConfig, ForceTorqueConfig, SensorsConfig};
 pub use simulate::{
-    SimulateError, SimulateOptions, SimulationRecord, StopReason, TraceSample, simulate,
-    simulate_observed,
+    SimulateError, SimulateOptions, SimulationRecord, StopReason, TraceSample,
+    control_period_steps, simulate, simulate_observed,
 };
 pub use workpiece::{HalfPlane, Region, Workpiece, WorkpieceConfig};
 pub use world::{

@@ -1,8 +1,9 @@
 //! The minimal closed loop: a world and a controller joined only by sensor frames and
 //! commands (msp-types), the world owning time.
 //!
-//! The controller runs every `control_period_steps` plant steps; its command is held over the
-//! period (zero-order hold). The loop stops when the controller's
+//! The controller declares its period ([`Controller::period_s`]); it must be a whole number
+//! of plant steps (a mismatch is an error, never rounded away), and the controller runs
+//! every that many steps with its command held over the period (zero-order hold). The loop stops when the controller's
 //! [`Controller::decision`] says [`Decision::Finish`] or the duration has elapsed.
 
 use nalgebra::{SVector, Vector2};
@@ -17,8 +18,6 @@ use crate::world::{ContactEpisode, PlantRobot, Truth, World};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulateOptions {
-    /// Plant steps per control step (at least 1).
-    pub control_period_steps: u32,
     /// A trace sample every this many plant steps (0: no trace).
     pub trace_every_steps: u32,
     /// At most this many trace samples are kept (the buffer is allocated once, up front).
@@ -26,11 +25,9 @@ pub struct SimulateOptions {
 }
 
 impl Default for SimulateOptions {
-    /// Control every plant step, a trace sample every 200 steps (1 ms at the default step),
-    /// at most 100 000 samples.
+    /// A trace sample every 200 steps (1 ms at the default step), at most 100 000 samples.
     fn default() -> Self {
         Self {
-            control_period_steps: 1,
             trace_every_steps: 200,
             trace_capacity: 100_000,
         }
@@ -95,12 +92,27 @@ pub enum SimulateError<E: std::error::Error + 'static> {
     Controller(#[source] E),
 }
 
+/// Plant steps per control period: `period_s / dt_s`, which must be a whole number of at
+/// least 1 (within a relative 1e-6, the rounding of a period written in decimal).
+///
+/// # Errors
+/// [`PlantError::InvalidConfig`] naming `controller.period_s` when it is not finite, shorter
+/// than the step, or not a whole multiple of it.
+pub fn control_period_steps(period_s: f64, dt_s: f64) -> Result<u64, PlantError> {
+    msp_types::whole_periods(period_s, dt_s).ok_or_else(|| PlantError::InvalidConfig {
+        field: "controller.period_s".into(),
+        value: period_s,
+        requirement: "must be a whole multiple (>= 1) of the plant step dt_s",
+    })
+}
+
 /// Runs `controller` against `world` for `duration_s` of simulated time (rounded to whole
 /// plant steps) or until the controller decides Finish.
 ///
 /// # Errors
-/// [`SimulateError::Plant`] for invalid options (`control_period_steps = 0`, a negative or
-/// non-finite duration) or a failed plant step; [`SimulateError::Controller`] with the
+/// [`SimulateError::Plant`] for a controller period that is not a whole number of plant
+/// steps (see [`control_period_steps`]), a negative or non-finite duration, or a failed
+/// plant step; [`SimulateError::Controller`] with the
 /// controller's own error.
 pub fn simulate<R, C, const N: usize>(
     world: &mut World<R, N>,
@@ -135,14 +147,7 @@ where
     F: FnMut(&World<R, N>, &C),
 {
     crate::error::non_negative("duration_s", duration_s)?;
-    if options.control_period_steps == 0 {
-        return Err(PlantError::InvalidConfig {
-            field: "options.control_period_steps".into(),
-            value: 0.0,
-            requirement: "must be >= 1",
-        }
-        .into());
-    }
+    let period_steps = control_period_steps(controller.period_s(), world.dt())?;
     let total = (duration_s / world.dt()).round() as u64;
     let expected = if options.trace_every_steps == 0 {
         0
@@ -161,7 +166,7 @@ where
             stop = StopReason::Finished;
             break;
         }
-        for _ in 0..options.control_period_steps {
+        for _ in 0..period_steps {
             if k >= total {
                 break;
             }

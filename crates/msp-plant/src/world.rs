@@ -97,7 +97,9 @@ impl Default for ServoConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FinishConfig {
-    /// The tool end must be within this distance of the true target `B`, m.
+    /// The tool end must be within this distance of the true target `B`, m, less the
+    /// contact's penetration (a tool pressed `F / k` into a compliant contact at `B` is
+    /// seated).
     pub position_tolerance_m: f64,
     /// For at least this long, with the axial force inside `(F_preload, F_max)`, s.
     pub dwell_s: f64,
@@ -635,8 +637,11 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
         let features = self.workpiece.features().translated(&origin);
         let x = self.truth.x_end;
         let axial = -self.force.dot(&self.workpiece.region().axis);
+        // Pressed into the penalty contact the end sits `F / k` past the surface it touches:
+        // the seat is judged where the tool meets the surface, not where the spring puts it.
         let dist = (x - features.b()).norm();
-        let seated = dist <= self.finish.position_tolerance_m && self.task.force_satisfied(axial);
+        let gap = (dist - self.contacts.max_penetration()).max(0.0);
+        let seated = gap <= self.finish.position_tolerance_m && self.task.force_satisfied(axial);
         if seated {
             if self.seated_since.is_none() {
                 self.seated_since = Some(t);

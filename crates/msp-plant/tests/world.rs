@@ -172,13 +172,11 @@ fn sliding_friction_stays_in_the_cone_and_opposes_the_motion() {
     assert!(sliding_steps > 1000, "it slid: {sliding_steps}");
 }
 
-#[test]
-fn the_seated_tool_holds_the_preload_of_a_constant_push() {
-    let c = quiet();
-    let mut w = planar_world(&c, 0.0).unwrap();
+/// The world of `c` with the tool slid in by the servo to 1 mm short of `B`, then pushed with
+/// a constant 7 N along the insertion axis for 100 000 steps.
+fn seated_under_a_7_n_push(c: &WorldConfig) -> World<Arm4, 4> {
+    let mut w = planar_world(c, 0.0).unwrap();
     let b = *w.truth().features.b();
-    let mut frames = 0;
-    // Slide in with the servo, then push with a constant 7 N along the insertion axis.
     for _ in 0..100_000 {
         w.step(&Command::Position(b + Vector2::new(-0.001, 0.0)))
             .unwrap();
@@ -186,8 +184,13 @@ fn the_seated_tool_holds_the_preload_of_a_constant_push() {
     for _ in 0..100_000 {
         let cmd = push(&w, Vector2::new(7.0, 0.0));
         w.step(&cmd).unwrap();
-        frames += 1;
     }
+    w
+}
+
+#[test]
+fn the_seated_tool_holds_the_preload_of_a_constant_push() {
+    let w = seated_under_a_7_n_push(&quiet());
     let t = w.truth();
     assert_eq!(t.contact, Some(Contact::Seat));
     assert!(
@@ -199,7 +202,19 @@ fn the_seated_tool_holds_the_preload_of_a_constant_push() {
     assert!(t.seated && t.finished);
     assert!(t.seated_for_s > 0.05);
     assert_eq!(w.frame().contact, Some(Contact::Seat));
-    assert!(frames > 0);
+}
+
+#[test]
+fn a_tool_pressed_into_a_soft_seat_is_seated_where_it_meets_the_surface() {
+    // At 1e4 N/m a 7 N push sinks the tool 0.7 mm into the seat: past the 0.5 mm tolerance
+    // if measured at the spring's end, seated at the surface it presses.
+    let mut c = quiet();
+    c.contact.stiffness_n_m = 1e4;
+    let w = seated_under_a_7_n_push(&c);
+    let t = w.truth();
+    assert!((t.axial_force_n - 7.0).abs() < 0.05, "{}", t.axial_force_n);
+    assert!(t.target_distance_m > 5e-4, "sunk {}", t.target_distance_m);
+    assert!(t.seated && t.finished);
 }
 
 #[test]
@@ -700,6 +715,7 @@ struct JointPd {
     kd: f64,
     finish_when_held: bool,
     decision: Option<Decision>,
+    period_s: f64,
 }
 
 impl Controller<4, 2> for JointPd {
@@ -719,6 +735,9 @@ impl Controller<4, 2> for JointPd {
     fn decision(&self) -> Option<Decision> {
         self.decision
     }
+    fn period_s(&self) -> f64 {
+        self.period_s
+    }
 }
 
 #[test]
@@ -737,9 +756,9 @@ fn a_joint_pd_brings_the_end_to_a_free_space_point_and_holds_it() {
         kd: 0.15,
         finish_when_held: false,
         decision: None,
+        period_s: 1e-4, // 10 kHz control: 20 plant steps
     };
     let options = SimulateOptions {
-        control_period_steps: 20, // 10 kHz control
         trace_every_steps: 200,
         trace_capacity: 10_000,
     };
@@ -773,17 +792,21 @@ fn simulate_stops_when_the_controller_decides_finish() {
         kd: 0.15,
         finish_when_held: true,
         decision: None,
+        period_s: 5e-6,
     };
     let rec = simulate(&mut w, &mut pd, 5.0, &SimulateOptions::default()).unwrap();
     assert_eq!(rec.stop, StopReason::Finished);
     assert!(rec.truth.t < 5.0);
     assert!((rec.truth.x_end - x_target).norm() < 2e-4);
     assert!(simulate(&mut w, &mut pd, -1.0, &SimulateOptions::default()).is_err());
-    let bad = SimulateOptions {
-        control_period_steps: 0,
-        ..SimulateOptions::default()
-    };
-    assert!(simulate(&mut w, &mut pd, 1.0, &bad).is_err());
+    // A period that is not a whole number of plant steps is refused, never rounded.
+    for period in [0.0, 2e-6, 7.5e-6, f64::NAN, f64::INFINITY] {
+        pd.period_s = period;
+        let e = simulate(&mut w, &mut pd, 1.0, &SimulateOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("controller.period_s"), "{e}");
+    }
+    pd.period_s = 1e-5;
+    assert!(simulate(&mut w, &mut pd, 0.01, &SimulateOptions::default()).is_ok());
 }
 
 #[test]
@@ -798,6 +821,7 @@ fn simulate_observed_sees_the_controller_at_every_trace_sample() {
         kd: 0.15,
         finish_when_held: false,
         decision: None,
+        period_s: 5e-6,
     };
     let mut seen: Vec<(f64, f64)> = Vec::new();
     let rec = simulate_observed(

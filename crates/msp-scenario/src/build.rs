@@ -12,8 +12,8 @@ use rand_chacha::ChaCha8Rng;
 use msp_control::{
     ApproachConfig, CartesianController, Compliance, ControlError, CorrectionPlacement,
     ExplorationRecord, GuardedApproach, InnerLoop, MspConfig, MspController, PliabilityModel,
-    ReferenceFilter, SlidingMode, SlidingModeGains, SpiralParams, SpiralSearch, VariableImpedance,
-    VariableImpedanceParams, guard_depth,
+    ReferenceFilter, SlidingDrive, SlidingMode, SlidingModeGains, SpiralParams, SpiralSearch,
+    VariableImpedance, VariableImpedanceParams, guard_depth,
 };
 use msp_estimate::{Integration, SamplerKind};
 use msp_plant::{Arm4, WorkpieceConfig, World, WorldConfig, planar_world_at};
@@ -39,10 +39,10 @@ pub fn task(setting: &ControlSetting) -> Result<TaskSpec> {
 /// The world of a run: the workpiece, the platform, the contact stiffness and step of its
 /// setting, the sensors' noise, seeded by the run's seed.
 pub fn world_config(spec: &RunSpec) -> WorldConfig {
-    let s = ControlSetting::of(spec.setting);
+    let s = ControlSetting::of_run(spec);
     let mut wc = WorldConfig {
         seed: spec.seed,
-        dt_s: s.dt_s,
+        dt_s: s.plant_step_s,
         ..WorldConfig::default()
     };
     wc.workpiece = match spec.workpiece {
@@ -52,6 +52,8 @@ pub fn world_config(spec: &RunSpec) -> WorldConfig {
     wc.contact.stiffness_n_m = s.contact_stiffness_n_m;
     wc.object.motion.amplitude_m = spec.amplitude_mm * 1e-3;
     wc.object.motion.frequency_hz = spec.frequency_hz;
+    wc.sensors.force_torque.rate_hz = s.ft_rate_hz;
+    wc.sensors.force_torque.latency_s = s.ft_latency_s;
     wc.sensors.force_torque.noise_std_n = spec.ft_noise_n;
     wc.sensors.force_torque.bias_n = [spec.ft_bias_n; 2];
     wc.sensors.camera.noise_std_m = spec.vision_noise_mm * 1e-3;
@@ -135,7 +137,7 @@ pub fn approach(spec: &RunSpec, belief: &FeatureBelief) -> Result<GuardedApproac
 /// settling time (a shared translation, or per corner and at least the static default), the
 /// placement of the corrections, the ablation switches.
 pub fn msp_config(spec: &RunSpec) -> MspConfig {
-    let s = ControlSetting::of(spec.setting);
+    let s = ControlSetting::of_run(spec);
     let mut config = MspConfig::default();
     let peak_speed = core::f64::consts::TAU * spec.frequency_hz * spec.amplitude_mm * 1e-3;
     let walk = peak_speed * config.exploration.settle_s;
@@ -225,6 +227,10 @@ impl AnyController {
 impl Controller<4, 2> for AnyController {
     type Error = ControlError;
 
+    fn period_s(&self) -> f64 {
+        self.cartesian().period_s()
+    }
+
     fn step(
         &mut self,
         frame: &SensorFrame<4, 2>,
@@ -245,19 +251,67 @@ impl Controller<4, 2> for AnyController {
     }
 }
 
+/// What the world runs: the controller itself (its sliding mode inside, at its period), or
+/// the controller sending `X_c` at the robot's period to a [`SlidingDrive`] at the drive's.
+pub enum RunController {
+    /// The sliding mode inside the controller.
+    Direct(AnyController),
+    /// The controller's command positions through the drive.
+    Driven(Box<SlidingDrive<Arm4, AnyController, 4, 2>>),
+}
+
+impl RunController {
+    /// The controller that plans (the MSP strategy or a baseline).
+    pub fn outer(&self) -> &AnyController {
+        match self {
+            RunController::Direct(c) => c,
+            RunController::Driven(d) => d.outer(),
+        }
+    }
+}
+
+impl Controller<4, 2> for RunController {
+    type Error = ControlError;
+
+    fn step(
+        &mut self,
+        frame: &SensorFrame<4, 2>,
+    ) -> core::result::Result<Command<4, 2>, Self::Error> {
+        match self {
+            RunController::Direct(c) => c.step(frame),
+            RunController::Driven(d) => d.step(frame),
+        }
+    }
+
+    fn period_s(&self) -> f64 {
+        match self {
+            RunController::Direct(c) => c.period_s(),
+            RunController::Driven(d) => d.period_s(),
+        }
+    }
+
+    fn decision(&self) -> Option<Decision> {
+        match self {
+            RunController::Direct(c) => c.decision(),
+            RunController::Driven(d) => d.decision(),
+        }
+    }
+}
+
 /// The world and the controller of a run.
 ///
 /// # Errors
 /// [`ScenarioError::Invalid`] for an invalid spec, [`ScenarioError::Build`] when the plant or
 /// a controller rejects its config.
-pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
+pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, RunController)> {
     spec.validate()?;
     let fail = |what: &str, e: &dyn std::fmt::Display| ScenarioError::Build {
         scenario: spec.scenario.clone(),
         index: spec.index,
         message: format!("{what}: {e}"),
     };
-    let s = ControlSetting::of(spec.setting);
+    let s = ControlSetting::of_run(spec);
+    let dt = s.control_period_s;
     let tuned = spec.tuned();
     let max_speed = tuned.approach_speed_mm_s * 1e-3;
     let task = task(&s)?;
@@ -270,7 +324,7 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
     let sliding = SlidingMode::new(SlidingModeGains::paper().with_lambda(s.lambda), s.m_bar, q0)
         .map_err(|e| fail("sliding mode", &e))?;
     let impedance = || {
-        PliabilityModel::new(s.impedance, s.reference_omega, s.dt_s, x0)
+        PliabilityModel::new(s.impedance, s.reference_omega, dt, x0)
             .and_then(|m| m.with_max_speed(max_speed))
     };
     let f_desired = Vector2::new(-s.f_desired_n, 0.0);
@@ -278,7 +332,11 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
         CartesianController::new(
             world.robot().clone(),
             compliance,
-            InnerLoop::SlidingMode(sliding.clone()),
+            if s.drive_period_s.is_some() {
+                InnerLoop::PositionServo
+            } else {
+                InnerLoop::SlidingMode(sliding.clone())
+            },
             target,
             f_d,
         )
@@ -289,7 +347,7 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
                 Compliance::Impedance(impedance().map_err(|e| fail("impedance", &e))?)
             } else {
                 Compliance::Rigid(
-                    ReferenceFilter::new(s.reference_omega, s.dt_s, x0)
+                    ReferenceFilter::new(s.reference_omega, dt, x0)
                         .and_then(|f| f.with_max_speed(max_speed))
                         .map_err(|e| fail("reference filter", &e))?,
                 )
@@ -313,7 +371,7 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
                     ..VariableImpedanceParams::default()
                 },
                 s.reference_omega,
-                s.dt_s,
+                dt,
                 x0,
             )
             .and_then(|m| m.with_max_speed(max_speed))
@@ -340,6 +398,13 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, AnyController)> {
             let c = SpiralSearch::new(inner, params, task).map_err(|e| fail("spiral", &e))?;
             AnyController::Spiral(Box::new(c))
         }
+    };
+    let controller = match s.drive_period_s {
+        None => RunController::Direct(controller),
+        Some(period) => RunController::Driven(Box::new(
+            SlidingDrive::new(world.robot().clone(), sliding, controller, period)
+                .map_err(|e| fail("drive", &e))?,
+        )),
     };
     Ok((world, controller))
 }

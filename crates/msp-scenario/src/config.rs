@@ -27,7 +27,8 @@
 //! `uncertainty`, `mac`, `itc`, `weighting`,
 //! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
 //! overrides of the methods' tuned parameters `approach_speed_mm_s`, `vi_rate_per_s`,
-//! `spiral_pitch_mm` (see
+//! `spiral_pitch_mm`, and the overrides of the setting's `control_period_ms` and
+//! `contact_stiffness_n_m` (see
 //! [`RunSpec`] for their meaning and units). An unknown field, a bad value or an
 //! out-of-range value is an error naming the line and the field.
 
@@ -176,6 +177,8 @@ grid! {
     approach_speed_mm_s: f64 as Some,
     vi_rate_per_s: f64 as Some,
     spiral_pitch_mm: f64 as Some,
+    control_period_ms: f64 as Some,
+    contact_stiffness_n_m: f64 as Some,
 }
 
 #[derive(Debug, Deserialize)]
@@ -333,6 +336,9 @@ pub struct Selection {
     /// Run only shard `i` of `n` (0-based `i`): every `n`-th run from the `i`-th, over the
     /// whole selected matrix.
     pub shard: Option<(usize, usize)>,
+    /// Divide every run's plant step by this (the convergence study; `None` or 1: as
+    /// specified).
+    pub plant_step_divisor: Option<u32>,
 }
 
 /// Parses `i/n` (1-based `i`, as a job array numbers its tasks) into `(i - 1, n)`.
@@ -418,6 +424,13 @@ pub fn select(scenarios: &[Scenario], selection: &Selection) -> Result<Vec<RunSp
     }
     if let Some((i, n)) = selection.shard {
         runs = runs.into_iter().skip(i).step_by(n).collect();
+    }
+    if let Some(d) = selection.plant_step_divisor {
+        for r in &mut runs {
+            r.plant_step_divisor = d;
+            r.validate()
+                .map_err(|e| ScenarioError::Usage(format!("--plant-step-divisor {d}: {e}")))?;
+        }
     }
     Ok(runs)
 }

@@ -4,12 +4,13 @@
 //! | module | what it holds |
 //! | --- | --- |
 //! | [`spec`] | [`RunSpec`]: one run, fully resolved (method, setting, world, seed) |
-//! | [`setting`] | [`ControlSetting`]: the numbers behind the scaled and the paper's settings |
-//! | [`build`](mod@build) | the world and the controller of a run ([`build::AnyController`]) |
+//! | [`setting`] | [`ControlSetting`]: the numbers behind the scaled and the paper's settings, every loop's period, the stability check |
+//! | [`build`](mod@build) | the world and the controller of a run ([`build::AnyController`], [`build::RunController`]) |
 //! | [`runner`] | [`run`] one spec, [`run_many`] on every core (thread-count independent) |
 //! | [`metrics`] | collisions (2 N filter), force statistics, tracking, confusion matrix |
 //! | [`config`] | TOML scenario files: grids, seeds, filters, shards |
 //! | [`report`] | `runs.jsonl`, `summary.md`, plots; merging shards |
+//! | [`convergence`] | the same runs at two plant steps, compared per scenario |
 //! | [`plot`] | dependency-free SVG charts |
 //!
 //! `cargo xtask scenarios` is the command-line front end; everything here is usable from a
@@ -39,6 +40,7 @@
 
 pub mod build;
 pub mod config;
+pub mod convergence;
 pub mod error;
 pub mod metrics;
 pub mod plot;

@@ -273,6 +273,12 @@ impl Observed {
 }
 
 /// A result for a run that could not be run at all.
+/// A blank result of `spec` for other modules' tests.
+#[cfg(test)]
+pub(crate) fn failed_for_tests(spec: &RunSpec) -> RunResult {
+    failed(spec, String::new())
+}
+
 fn failed(spec: &RunSpec, message: String) -> RunResult {
     RunResult {
         spec: spec.clone(),
@@ -309,16 +315,15 @@ pub fn run(spec: &RunSpec) -> RunResult {
         Ok(x) => x,
         Err(e) => return failed(spec, e.to_string()),
     };
-    let setting = ControlSetting::of(spec.setting);
-    let every = ((TRACE_PERIOD_S / setting.dt_s).round() as u32).max(1);
+    let setting = ControlSetting::of_run(spec);
+    let every = ((TRACE_PERIOD_S / setting.plant_step_s).round() as u32).max(1);
     let options = SimulateOptions {
-        control_period_steps: 1,
         trace_every_steps: every,
         trace_capacity: (spec.duration_s / TRACE_PERIOD_S) as usize + 2,
     };
     let mut obs = Observed::new(
         spec.replica == 0,
-        *controller.cartesian().target(),
+        *controller.outer().cartesian().target(),
         options.trace_capacity,
     );
     let outcome = simulate_observed(
@@ -326,7 +331,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
         &mut controller,
         spec.duration_s,
         &options,
-        |w, c| obs.observe(w, c),
+        |w, c| obs.observe(w, c.outer()),
     );
     let record = match outcome {
         Ok(r) => r,
@@ -335,7 +340,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
     // The explorations of the last control step (a Finish stops the loop before the next
     // trace sample): judged against the final truth.
     obs.take_explorations(
-        controller.log(),
+        controller.outer().log(),
         &record.truth.features,
         record.truth.finished,
     );
@@ -363,6 +368,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
         .map(|s| s.t)
         .or((finished && truth.finished).then_some(truth.t));
     let shape = controller
+        .outer()
         .belief()
         .and_then(|b| HoleFeatures::from_vector(b.mean()).ok())
         .map(|f| shape_error(&f, &truth.features));
@@ -390,7 +396,8 @@ pub fn run(spec: &RunSpec) -> RunResult {
         false_finish,
         time_to_finish_s: finished.then_some(truth.t),
         seated_at_s,
-        final_target_error_mm: (controller.cartesian().target() - truth.features.target()).norm()
+        final_target_error_mm: (controller.outer().cartesian().target() - truth.features.target())
+            .norm()
             * 1e3,
         final_position_error_mm: (truth.x_end - truth.features.target()).norm() * 1e3,
         max_target_jump_mm,
@@ -406,7 +413,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
         command_max_jump_mm: tr.max_jump_m * 1e3,
         confusion: obs.confusion,
         explorations: obs.explorations,
-        retreats: controller.retreats(),
+        retreats: controller.outer().retreats(),
         sim_time_s: truth.t,
         trace: obs.trace,
     }

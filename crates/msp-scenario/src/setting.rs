@@ -1,31 +1,54 @@
-//! The numbers behind [`Setting`]: impedance, sliding-mode gains, plant step, contact
-//! stiffness, reference speed and desired force.
+//! The numbers behind [`Setting`]: impedance, sliding-mode gains, the periods of every loop,
+//! contact stiffness, the F/T sensor's rate, reference speed and desired force.
+//!
+//! **Periods.** Every loop declares its period and the plant checks it
+//! (`msp_plant::control_period_steps`): the plant integrates at `plant_step_s`; the sliding
+//! mode (63)-(66) runs at its own period, inside the controller or as the drive; the MSP
+//! strategy, the pliability model and `X_c` run at `control_period_s`. The sliding mode keeps
+//! `lambda T <= 0.1` at its period (at `lambda T = 0.2` its free-space tracking error on the
+//! arm is 0.2 mm instead of 2 um: `tests/control_loop.rs`). The plant step was chosen by the convergence study of
+//! `docs/performance.md` (the matrix at half the step agrees).
 //!
 //! The inner loop must track faster than the outer force loop moves. With the contact
 //! stiffness `k` and the command tracked, the force loop of (61) is the second-order
 //! `M_d y'' + B_d y' + (k + K_d) y = ...`; the sliding surface (64) closes at `lambda`.
 //! - **Scaled** (the bulk of the matrix): the experiment impedance of 5.2.1 on a 1e5 N/m
 //!   contact: `omega_n = sqrt((k + K_d) / M_d) = 708` rad/s, damping ratio 0.36 (an
-//!   underdamped loop: a step of `F_d` overshoots by about 30 %, the 8.6 N peaks of the
-//!   report), with `lambda = 2000` at 2 us plant and control steps (`lambda dt = 0.004`).
+//!   underdamped loop: a step of `F_d` overshoots by about 30 %), with `lambda = 2000`; the
+//!   controller, its sliding mode inside, at 50 us (`lambda T = 0.1`) on a 50 us plant step,
+//!   the F/T sensor read at every plant step.
+//! - **A robot's command period** (`control_period_ms` of a run: 1 ms for a torque-controlled
+//!   arm, 2 ms for a UR e-Series, 8 ms for a CB3): the strategy and the pliability model run at
+//!   that period and send `X_c` as a position command to the sliding mode as the robot's drive
+//!   (`msp_control::SlidingDrive`, at 50 us); the F/T sensor runs at 1 kHz with 1 ms of
+//!   latency. The force then returns two periods late at 1 ms, and the contact stiffness must
+//!   lie inside the stable region of that loop (`msp_control::ForceLoop`; checked for every
+//!   run, see `docs/performance.md`): below about 4.7e4 N/m at 1 ms, 2.6e4 at 2 ms and 7.5e3
+//!   at 8 ms with the experiment impedance.
 //! - **Paper** (5.1.1 as printed): `M_d = 1e-7`, `B_d = 5.05`, `K_d = 1500`, `lambda = 50000`
 //!   at a 1 us step (`lambda dt = 0.05`) on the same contact. The loop is overdamped with poles
 //!   at about `-(k + K_d) / B_d = -2e4` and `-B_d / M_d = -5e7` 1/s: the fast pole lies 1000x
 //!   beyond `lambda`. The model passes every change of the measured force straight into the
 //!   command's acceleration (`X_c'' = (F_e - F_d - B_d y' - K_d y) / M_d`), and the sliding mode
 //!   feeds that acceleration forward: at 1 us the tool chatters in contact (the report's
-//!   `sim-paper-values` rows: thousands of collisions, three of five runs diverge), at 0.1 us
-//!   it is quiet but the stiff `K_d` holds the seat force near the preload. The report shows
-//!   these rows as measured; they do not reach the paper's bounds.
-//! - **PaperLambda**: the paper's `lambda = 50000` with the experiment impedance, at 1 us:
-//!   the inner loop of (63)-(68) exactly as printed. 2x slower per simulated second than the
-//!   scaled setting.
+//!   `sim-paper-values` rows), at 0.1 us it is quiet but the stiff `K_d` holds the seat force
+//!   near the preload. The report shows these rows as measured; they do not reach the paper's
+//!   bounds.
+//! - **PaperLambda**: the paper's `lambda = 50000` with the experiment impedance: the
+//!   controller at 2 us (`lambda T = 0.1`) on a 1 us plant step, the inner loop of (63)-(68)
+//!   as printed.
 
 use nalgebra::{Matrix4, Vector4};
 
-use msp_control::ImpedanceParams;
+use msp_control::{ForceLoop, ImpedanceParams, drive::INTERPOLATION_DELAY_PERIODS};
 
-use crate::spec::Setting;
+use crate::error::{Result, ScenarioError};
+use crate::spec::{RunSpec, Setting};
+
+/// The F/T sensor's rate in the rows at a robot's command period, Hz.
+pub const ROBOT_FT_RATE_HZ: f64 = 1000.0;
+/// The F/T sensor's latency in the rows at a robot's command period, s.
+pub const ROBOT_FT_LATENCY_S: f64 = 1e-3;
 
 /// The resolved numbers of a [`Setting`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,10 +57,19 @@ pub struct ControlSetting {
     pub impedance: ImpedanceParams<2>,
     /// `lambda` of (64) on both axes, 1/s (the boundary layer is `K-hat / lambda`).
     pub lambda: f64,
-    /// Plant and control step, s.
-    pub dt_s: f64,
+    /// The plant's integration step, s.
+    pub plant_step_s: f64,
+    /// The period of the sliding-mode drive that follows `X_c` (`None`: the sliding mode runs
+    /// inside the controller at its period, as in the paper's simulation).
+    pub drive_period_s: Option<f64>,
+    /// The robot's command period: the MSP strategy, the pliability model and `X_c`, s.
+    pub control_period_s: f64,
     /// Contact stiffness of the plant, N/m.
     pub contact_stiffness_n_m: f64,
+    /// The F/T sensor's rate (`None`: every plant step), Hz.
+    pub ft_rate_hz: Option<f64>,
+    /// The F/T sensor's latency, s.
+    pub ft_latency_s: f64,
     /// Natural frequency of the reference filter that smooths `X_e`, rad/s.
     pub reference_omega: f64,
     /// Desired contact force `F_d`, N (between the preload 5 N and `F_max` 10 N).
@@ -54,8 +86,12 @@ impl ControlSetting {
             Setting::Scaled => Self {
                 impedance: ImpedanceParams::experiment(),
                 lambda: 2000.0,
-                dt_s: 2e-6,
+                plant_step_s: 50e-6,
+                drive_period_s: None,
+                control_period_s: 50e-6,
                 contact_stiffness_n_m: 1e5,
+                ft_rate_hz: None,
+                ft_latency_s: 0.0,
                 reference_omega: 40.0,
                 f_desired_n: 6.5,
                 m_bar,
@@ -63,15 +99,111 @@ impl ControlSetting {
             Setting::Paper => Self {
                 impedance: ImpedanceParams::simulation(),
                 lambda: 50_000.0,
-                dt_s: 1e-6,
+                plant_step_s: 1e-6,
+                control_period_s: 1e-6,
                 ..Self::of(Setting::Scaled)
             },
             Setting::PaperLambda => Self {
                 lambda: 50_000.0,
-                dt_s: 1e-6,
+                plant_step_s: 1e-6,
+                control_period_s: 2e-6,
                 ..Self::of(Setting::Scaled)
             },
         }
+    }
+
+    /// The numbers of a run: its setting's, with the run's own control period, contact
+    /// stiffness and plant-step divisor.
+    pub fn of_run(spec: &RunSpec) -> Self {
+        let mut s = Self::of(spec.setting);
+        if let Some(ms) = spec.control_period_ms {
+            // A robot's command period: the sliding mode becomes the drive at the setting's
+            // own period, and the F/T sensor runs at 1 kHz with 1 ms of latency.
+            s.drive_period_s = Some(s.control_period_s);
+            s.control_period_s = ms * 1e-3;
+            s.ft_rate_hz = Some(ROBOT_FT_RATE_HZ);
+            s.ft_latency_s = ROBOT_FT_LATENCY_S;
+        }
+        if let Some(k) = spec.contact_stiffness_n_m {
+            s.contact_stiffness_n_m = k;
+        }
+        s.plant_step_s /= f64::from(spec.plant_step_divisor.max(1));
+        s
+    }
+
+    /// Periods of delay between the command `X_c` and the force the controller reads back:
+    /// the F/T latency rounded up to whole control periods, plus the drive's interpolation.
+    pub fn force_delay_periods(&self) -> usize {
+        let latency = (self.ft_latency_s / self.control_period_s - 1e-9)
+            .ceil()
+            .max(0.0);
+        let drive = if self.drive_period_s.is_some() {
+            INTERPOLATION_DELAY_PERIODS
+        } else {
+            0
+        };
+        latency as usize + drive
+    }
+
+    /// The force loop of (61) on the insertion axis at the control period with the
+    /// setting's delay ([`ControlSetting::force_delay_periods`]).
+    ///
+    /// # Errors
+    /// When the impedance or the period is out of range.
+    pub fn force_loop(&self) -> core::result::Result<ForceLoop, msp_control::ControlError> {
+        ForceLoop::new(
+            self.impedance.m_d[0],
+            self.impedance.b_d[0],
+            self.impedance.k_d[0],
+            self.control_period_s,
+            self.force_delay_periods(),
+        )
+    }
+
+    /// Checks that the periods nest (the plant step divides the drive's period, which
+    /// divides the control period) and that the contact stiffness lies inside the stable
+    /// region of the force loop at the control period.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the field of `spec` that breaks the rule.
+    pub fn validate(&self, spec: &RunSpec) -> Result<()> {
+        let invalid =
+            |field: &'static str, value: f64, rule: &'static str| ScenarioError::Invalid {
+                scenario: spec.scenario.clone(),
+                field,
+                value: value.to_string(),
+                rule,
+            };
+        let divides = |small: f64, large: f64| msp_types::whole_periods(large, small).is_some();
+        let inner = self.drive_period_s.unwrap_or(self.control_period_s);
+        if !divides(self.plant_step_s, inner) {
+            return Err(invalid(
+                "plant_step_divisor",
+                f64::from(spec.plant_step_divisor),
+                "a divisor that keeps the plant step a whole fraction of the drive's period",
+            ));
+        }
+        if !divides(inner, self.control_period_s) {
+            return Err(invalid(
+                "control_period_ms",
+                self.control_period_s * 1e3,
+                "a whole multiple of the drive's period (50 us in the scaled setting)",
+            ));
+        }
+        let stable = self
+            .force_loop()
+            .and_then(|l| l.is_stable(self.contact_stiffness_n_m))
+            .unwrap_or(false);
+        if !stable {
+            return Err(invalid(
+                "contact_stiffness_n_m",
+                self.contact_stiffness_n_m,
+                "inside the stable region of the force loop at the control period with its \
+                 delays (docs/performance.md: below about 4.7e4 N/m at 1 ms, 2.6e4 at 2 ms, \
+                 7.5e3 at 8 ms with the experiment impedance)",
+            ));
+        }
+        Ok(())
     }
 
     /// The magnitudes of the two poles of the force loop
@@ -97,41 +229,82 @@ impl ControlSetting {
 mod tests {
     use super::*;
 
+    fn row(setting: Setting, period_ms: Option<f64>, k: Option<f64>) -> RunSpec {
+        RunSpec {
+            setting,
+            control_period_ms: period_ms,
+            contact_stiffness_n_m: k,
+            ..RunSpec::default()
+        }
+    }
+
     #[test]
     fn every_setting_is_inside_the_stable_region_of_the_contact_loop() {
         // The force loop of (61) closed around the contact spring with the force one control
-        // period late: its spectral radius must stay below 1 at the setting's period (close
-        // to 1 is expected: the slow pole decays by exp(-dt / tau) per step), also at 4x the
-        // stiffness (two walls of a wedge stiffening the seat).
+        // period late: its spectral radius must stay below 1 at the setting's period, also at
+        // 4x the stiffness (two walls of a wedge stiffening the seat).
         for s in [Setting::Scaled, Setting::Paper, Setting::PaperLambda] {
             let c = ControlSetting::of(s);
-            for k in [c.contact_stiffness_n_m, 4.0 * c.contact_stiffness_n_m] {
-                let rho = msp_control::pliability::contact_loop_spectral_radius(
-                    c.impedance.m_d[0],
-                    c.impedance.b_d[0],
-                    c.impedance.k_d[0],
-                    k,
-                    c.dt_s,
-                )
-                .unwrap();
-                assert!(rho < 1.0, "{s:?} at k = {k}: spectral radius {rho}");
-            }
+            assert!(c.validate(&row(s, None, None)).is_ok(), "{s:?}");
+            let l = c.force_loop().unwrap();
+            assert!(l.is_stable(4.0 * c.contact_stiffness_n_m).unwrap(), "{s:?}");
         }
-        // And the same check fails where it should: a period past the critical 0.1 ms.
+        // And the same check fails where it should: the printed impedance at 0.3 ms on 1e5 N/m.
         let c = ControlSetting::of(Setting::Paper);
         let rho = msp_control::pliability::contact_loop_spectral_radius(
             c.impedance.m_d[0],
             c.impedance.b_d[0],
             c.impedance.k_d[0],
             c.contact_stiffness_n_m,
-            300.0 * c.dt_s,
+            300.0 * c.control_period_s,
         )
         .unwrap();
         assert!(rho > 1.0, "unstable at 0.3 ms on 1e5 N/m: {rho}");
     }
 
     #[test]
-    fn the_inner_loop_is_faster_than_the_force_loop_and_resolved_by_the_step() {
+    fn a_robot_period_runs_the_drive_and_needs_a_contact_inside_its_region() {
+        // 1 ms with a 1 ms F/T latency and the drive's period of interpolation: two periods.
+        let spec = row(Setting::Scaled, Some(1.0), Some(2e4));
+        let c = ControlSetting::of_run(&spec);
+        assert_eq!(c.drive_period_s, Some(50e-6));
+        assert_eq!(c.control_period_s, 1e-3);
+        assert_eq!(c.ft_rate_hz, Some(1000.0));
+        assert_eq!(c.force_delay_periods(), 2);
+        assert!(c.validate(&spec).is_ok());
+        // The scaled setting's own 1e5 N/m lies outside it (critical about 4.7e4 N/m).
+        let stiff = row(Setting::Scaled, Some(1.0), None);
+        let e = ControlSetting::of_run(&stiff).validate(&stiff).unwrap_err();
+        assert!(e.to_string().contains("contact_stiffness_n_m"), "{e}");
+        // 8 ms (a CB3): latency rounds up to one period; 5e3 N/m inside, 1e4 outside.
+        for (k, ok) in [(5e3, true), (1e4, false)] {
+            let s = row(Setting::Scaled, Some(8.0), Some(k));
+            assert_eq!(ControlSetting::of_run(&s).validate(&s).is_ok(), ok, "{k}");
+        }
+        // A period that is not a whole number of drive periods.
+        let odd = row(Setting::Scaled, Some(1.03), Some(1e4));
+        let e = ControlSetting::of_run(&odd).validate(&odd).unwrap_err();
+        assert!(e.to_string().contains("control_period_ms"), "{e}");
+        // The plant-step divisor keeps the step a whole fraction of the drive's period.
+        let halved = RunSpec {
+            plant_step_divisor: 2,
+            ..RunSpec::default()
+        };
+        let h = ControlSetting::of_run(&halved);
+        assert_eq!(h.plant_step_s, 25e-6);
+        assert!(h.validate(&halved).is_ok());
+        // Any divisor keeps it so (the setting's step divides its periods): a third too.
+        let third = RunSpec {
+            plant_step_divisor: 3,
+            ..RunSpec::default()
+        };
+        let t = ControlSetting::of_run(&third);
+        assert!((t.plant_step_s - 50e-6 / 3.0).abs() < 1e-18);
+        assert!(t.validate(&third).is_ok());
+    }
+
+    #[test]
+    fn the_inner_loop_is_faster_than_the_force_loop_and_resolved_by_its_period() {
         for s in [Setting::Scaled, Setting::Paper, Setting::PaperLambda] {
             let c = ControlSetting::of(s);
             let (slow, fast) = c.force_loop_poles();
@@ -141,7 +314,10 @@ mod tests {
                 "{s:?}: lambda {} against the force loop's {slow} 1/s",
                 c.lambda
             );
-            assert!(c.lambda * c.dt_s <= 0.05, "{s:?}: lambda dt");
+            // The sliding mode's period keeps lambda T at most 0.1 (at 0.2 its free-space
+            // tracking error is already 100x larger: tests/control_loop.rs).
+            let inner = c.drive_period_s.unwrap_or(c.control_period_s);
+            assert!(c.lambda * inner <= 0.1 + 1e-12, "{s:?}: lambda T");
             assert!(c.f_desired_n > 5.0 && c.f_desired_n < 10.0);
             // Only the printed 5.1.1 impedance puts a pole far beyond lambda: the reason its
             // rows chatter.

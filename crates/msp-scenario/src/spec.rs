@@ -337,6 +337,26 @@ pub struct RunSpec {
     /// Override of the tuned spiral pitch, mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spiral_pitch_mm: Option<f64>,
+    /// Override of the setting's command period (the MSP strategy, the pliability model and
+    /// `X_c`), ms: 1 for a torque-controlled arm, 2 for a UR e-Series, 8 for a CB3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control_period_ms: Option<f64>,
+    /// Override of the setting's contact stiffness, N/m (it must lie inside the stable region
+    /// of the force loop at the control period).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_stiffness_n_m: Option<f64>,
+    /// The plant step is the setting's divided by this (1: the setting's own; 2 for the
+    /// convergence study of `docs/performance.md`).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub plant_step_divisor: u32,
+}
+
+fn one() -> u32 {
+    1
+}
+
+fn is_one(v: &u32) -> bool {
+    *v == 1
 }
 
 impl Default for RunSpec {
@@ -376,6 +396,9 @@ impl Default for RunSpec {
             approach_speed_mm_s: None,
             vi_rate_per_s: None,
             spiral_pitch_mm: None,
+            control_period_ms: None,
+            contact_stiffness_n_m: None,
+            plant_step_divisor: 1,
         }
     }
 }
@@ -452,7 +475,30 @@ impl RunSpec {
             self.ft_bias_n.abs() <= 5.0,
             "within +-5 N",
         )?;
-        Ok(())
+        if let Some(ms) = self.control_period_ms {
+            check(
+                "control_period_ms",
+                ms,
+                ms > 0.0 && ms <= 100.0 && self.setting != Setting::Paper,
+                "in (0, 100] ms, and not with the paper setting (its controller runs at the \
+                 plant step)",
+            )?;
+        }
+        if let Some(k) = self.contact_stiffness_n_m {
+            check(
+                "contact_stiffness_n_m",
+                k,
+                (1e2..=1e7).contains(&k),
+                "in [1e2, 1e7] N/m",
+            )?;
+        }
+        check(
+            "plant_step_divisor",
+            f64::from(self.plant_step_divisor),
+            (1..=16).contains(&self.plant_step_divisor),
+            "in 1..=16",
+        )?;
+        crate::setting::ControlSetting::of_run(self).validate(self)
     }
 
     /// The method's tuned parameters with this run's overrides.

@@ -43,7 +43,7 @@ pub mod task;
 pub mod triangle;
 
 pub use contact::{Contact, Wall, WallClassifier};
-pub use controller::{Command, Controller};
+pub use controller::{Command, Controller, whole_periods};
 pub use decision::{Decision, DecisionRecord};
 pub use error::{Error, Result};
 pub use gaussian::{FeatureBelief, Gaussian};
