@@ -1,5 +1,7 @@
 //! `cargo xtask bench [FILTER]`: runs the workspace's criterion benchmarks with short timings and
-//! writes their medians to `target/msp-bench.json`, the figures `docs/performance.md` quotes.
+//! writes their medians to `target/msp-bench.json`, the figures `docs/performance.md` quotes,
+//! with the wall times of the quick matrix (median of five) and of the default matrix (one
+//! run) as `matrix/quick` and `matrix/default` (`n`: the matrix's runs).
 //!
 //! The medians are read from criterion's saved estimates, `<criterion>/<dir>/new/estimates.json`
 //! (`median.point_estimate`, in ns), with the benchmark's id from `new/benchmark.json`
@@ -32,7 +34,7 @@ const CRITERION_ARGS: [&str; 7] = [
 const PARTICLE_GROUPS: [&str; 2] = ["estimate/update/", "msp/cycle/"];
 
 /// Criterion ids every full run must produce.
-const REQUIRED: [&str; 13] = [
+const REQUIRED: [&str; 15] = [
     "evidence/combine/2",
     "evidence/combine/10",
     "estimate/update/exact/256",
@@ -46,7 +48,12 @@ const REQUIRED: [&str; 13] = [
     "plant/step/contact",
     "control/step",
     "msp/cycle/1000",
+    "matrix/quick",
+    "matrix/default",
 ];
+
+/// Times of the quick matrix taken (the median is recorded); the default matrix runs once.
+const QUICK_MATRIX_RUNS: usize = 5;
 
 /// One benchmark's result.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,7 +99,10 @@ pub(crate) fn bench(args: &[String]) -> Result<(), String> {
     cmd.args(filter);
     crate::run(cmd)?;
 
-    let entries = collect(&criterion, start)?;
+    let mut entries = collect(&criterion, start)?;
+    if filter.is_none_or(|f| "matrix/quick matrix/default".contains(f)) {
+        entries.extend(matrix_times()?);
+    }
     if !entries.is_empty() {
         print!("{}", table(&entries));
     }
@@ -107,6 +117,51 @@ pub(crate) fn bench(args: &[String]) -> Result<(), String> {
         out.display()
     );
     Ok(())
+}
+
+/// The wall times of the quick matrix (median of [`QUICK_MATRIX_RUNS`]) and of the default
+/// matrix (one run), in-process on every core as `cargo xtask scenarios` runs them; the
+/// results are dropped. `n` is the number of runs in the matrix.
+fn matrix_times() -> Result<Vec<Entry>, String> {
+    use msp_scenario::config;
+    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let time = |text: &str, name: &str| -> Result<(usize, f64), String> {
+        let parsed = config::parse(text, name).map_err(|e| e.to_string())?;
+        let runs =
+            config::select(&parsed, &config::Selection::default()).map_err(|e| e.to_string())?;
+        let t0 = std::time::Instant::now();
+        let results = msp_scenario::run_many(&runs, threads, &|_| {});
+        let ns = t0.elapsed().as_secs_f64() * 1e9;
+        let failed = results
+            .iter()
+            .filter(|r| matches!(r.status, msp_scenario::RunStatus::Failed(_)))
+            .count();
+        eprintln!(
+            "xtask: {name}: {} runs in {:.2} s ({failed} failed to run)",
+            runs.len(),
+            ns * 1e-9
+        );
+        Ok((runs.len(), ns))
+    };
+    let mut quick = Vec::with_capacity(QUICK_MATRIX_RUNS);
+    let mut quick_runs = 0;
+    for _ in 0..QUICK_MATRIX_RUNS {
+        let (n, ns) = time(config::QUICK_MATRIX, "scenarios/quick.toml")?;
+        quick_runs = n;
+        quick.push(ns);
+    }
+    quick.sort_by(f64::total_cmp);
+    let (default_runs, default_ns) = time(config::DEFAULT_MATRIX, "scenarios/default.toml")?;
+    let entry = |id: &str, n: usize, median_ns: f64| Entry {
+        id: id.to_owned(),
+        name: id.to_owned(),
+        n: Some(n as u64),
+        median_ns,
+    };
+    Ok(vec![
+        entry("matrix/quick", quick_runs, quick[QUICK_MATRIX_RUNS / 2]),
+        entry("matrix/default", default_runs, default_ns),
+    ])
 }
 
 /// The workspace's target directory, as cargo reports it (honours `CARGO_TARGET_DIR` and
@@ -152,9 +207,13 @@ pub(crate) fn parse_id(id: &str) -> (String, Option<u64>) {
 
 /// Every result under `criterion` whose `new/estimates.json` was written at or after `start`,
 /// sorted by name and `n`. Stale results are skipped; an unreadable or malformed fresh file is
-/// an error naming the file.
+/// an error naming the file. A missing directory holds no results (criterion creates it only
+/// once a benchmark has run).
 pub(crate) fn collect(criterion: &Path, start: SystemTime) -> Result<Vec<Entry>, String> {
     let mut dirs = Vec::new();
+    if !criterion.exists() {
+        return Ok(Vec::new());
+    }
     find_new_dirs(criterion, &mut dirs)?;
     let mut entries: Vec<Entry> = Vec::new();
     for dir in dirs {

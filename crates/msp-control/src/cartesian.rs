@@ -112,6 +112,39 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> CartesianController<R, N, D
         }
     }
 
+    /// Moves the frame the target is given in: from the next period on, the compliance
+    /// shapes the target within the frame and adds the frame's displacement, velocity and
+    /// acceleration (a target on a moving object; see [`crate::motion`]).
+    ///
+    /// # Errors
+    /// When `motion` is not finite; the old motion is kept.
+    pub fn set_target_motion(&mut self, motion: &CartesianReference<D>) -> Result<()> {
+        match &mut self.compliance {
+            Compliance::Impedance(m) => m.set_motion(motion),
+            Compliance::Rigid(f) => f.set_motion(motion),
+            Compliance::Variable(v) => v.set_motion(motion),
+        }
+    }
+
+    /// A new estimate of the target frame's motion, `delta` from the last at this instant:
+    /// the command stays continuous (see [`ReferenceFilter::shift_frame`]).
+    ///
+    /// # Errors
+    /// When `delta` is not finite.
+    pub fn shift_target_frame(&mut self, delta: &CartesianReference<D>) -> Result<()> {
+        match &mut self.compliance {
+            Compliance::Impedance(m) => m.shift_frame(delta),
+            Compliance::Rigid(f) => f.shift_frame(delta),
+            Compliance::Variable(v) => v.shift_frame(delta),
+        }
+    }
+
+    /// The target in the fixed frame: [`CartesianController::target`] plus the frame's
+    /// displacement last set.
+    pub fn moving_target(&self) -> SVector<f64, D> {
+        self.target + self.reference().motion().x
+    }
+
     /// The robot model the controller was built with.
     pub fn robot(&self) -> &R {
         &self.robot

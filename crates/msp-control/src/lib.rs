@@ -23,6 +23,7 @@ pub mod approach;
 pub mod cartesian;
 pub mod drive;
 pub mod error;
+pub mod motion;
 pub mod pliability;
 pub mod second_order;
 pub mod sliding;
@@ -37,6 +38,7 @@ pub use approach::{ApproachConfig, GuardedApproach, first_contact_depth, guard_d
 pub use cartesian::{CartesianController, Compliance, InnerLoop};
 pub use drive::SlidingDrive;
 pub use error::{ControlError, Result};
+pub use motion::{HarmonicMotion, MotionConfig};
 pub use pliability::{CartesianReference, ImpedanceParams, PliabilityModel, ReferenceFilter};
 pub use second_order::SecondOrder;
 pub use sliding::{ContactCompensation, SlidingMode, SlidingModeGains, SlidingState};

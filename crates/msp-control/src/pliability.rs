@@ -96,6 +96,10 @@ pub struct ReferenceFilter<const D: usize> {
     dt: f64,
     system: SecondOrder,
     goal: SVector<f64, D>,
+    /// The smoothed target in the moving frame.
+    smooth: CartesianReference<D>,
+    /// The frame's motion, added to `smooth` to give `state`.
+    motion: CartesianReference<D>,
     state: CartesianReference<D>,
 }
 
@@ -113,8 +117,59 @@ impl<const D: usize> ReferenceFilter<D> {
             dt,
             system,
             goal: x0,
+            smooth: CartesianReference::at_rest(x0),
+            motion: CartesianReference::at_rest(SVector::zeros()),
             state: CartesianReference::at_rest(x0),
         })
+    }
+
+    /// Moves the frame the target is given in, from the next step on: the filter smooths the
+    /// target within the frame (its speed limit applies there), and its output is the
+    /// smoothed target plus the frame's displacement, velocity and acceleration (a target
+    /// on a moving object; see [`crate::motion`]). Zero by default.
+    ///
+    /// # Errors
+    /// When `motion` is not finite; the old motion is kept.
+    pub fn set_motion(&mut self, motion: &CartesianReference<D>) -> Result<()> {
+        msp_types::error::check_all_finite(
+            "reference.motion",
+            motion
+                .x
+                .iter()
+                .chain(motion.xd.iter())
+                .chain(motion.xdd.iter()),
+        )?;
+        self.motion = *motion;
+        Ok(())
+    }
+
+    /// The frame's motion last set.
+    pub fn motion(&self) -> &CartesianReference<D> {
+        &self.motion
+    }
+
+    /// The estimate of the frame's motion changed by `delta` at this instant (a new fit, not
+    /// a motion): the output stays where it is, the smoothed target within the frame takes
+    /// the opposite step and converges back to the goal at the filter's pace, so a new
+    /// estimate of the object's motion never makes the reference jump.
+    ///
+    /// # Errors
+    /// When `delta` is not finite; nothing changes.
+    pub fn shift_frame(&mut self, delta: &CartesianReference<D>) -> Result<()> {
+        msp_types::error::check_all_finite(
+            "reference.shift",
+            delta
+                .x
+                .iter()
+                .chain(delta.xd.iter())
+                .chain(delta.xdd.iter()),
+        )?;
+        self.smooth.x -= delta.x;
+        self.smooth.xd -= delta.xd;
+        self.motion.x += delta.x;
+        self.motion.xd += delta.xd;
+        self.motion.xdd += delta.xdd;
+        Ok(())
     }
 
     /// The same filter whose goal moves towards the target at most at `max_speed`, m/s.
@@ -152,10 +207,16 @@ impl<const D: usize> ReferenceFilter<D> {
         self.dt
     }
 
-    /// Restarts at rest at `x0`.
+    /// Restarts at rest at `x0` (given in the fixed frame; within the moving frame it sits at
+    /// `x0` less the frame's displacement).
     pub fn reset(&mut self, x0: SVector<f64, D>) {
-        self.goal = x0;
-        self.state = CartesianReference::at_rest(x0);
+        let inside = x0 - self.motion.x;
+        self.goal = inside;
+        self.smooth = CartesianReference::at_rest(inside);
+        self.state = CartesianReference {
+            x: x0,
+            ..self.motion
+        };
     }
 
     /// The current smoothed reference.
@@ -175,13 +236,18 @@ impl<const D: usize> ReferenceFilter<D> {
             self.goal = *target;
         }
         for i in 0..D {
-            let s = Vector2::new(self.state.x[i], self.state.xd[i]);
+            let s = Vector2::new(self.smooth.x[i], self.smooth.xd[i]);
             let u = w2 * self.goal[i];
             let n = self.system.step(&s, u);
-            self.state.x[i] = n[0];
-            self.state.xd[i] = n[1];
-            self.state.xdd[i] = self.system.acceleration(&n, u);
+            self.smooth.x[i] = n[0];
+            self.smooth.xd[i] = n[1];
+            self.smooth.xdd[i] = self.system.acceleration(&n, u);
         }
+        self.state = CartesianReference {
+            x: self.smooth.x + self.motion.x,
+            xd: self.smooth.xd + self.motion.xd,
+            xdd: self.smooth.xdd + self.motion.xdd,
+        };
         &self.state
     }
 }
@@ -238,6 +304,23 @@ impl<const D: usize> PliabilityModel<D> {
     /// The reference filter that smooths the target.
     pub fn reference(&self) -> &ReferenceFilter<D> {
         &self.reference
+    }
+
+    /// A new estimate of the frame's motion (see [`ReferenceFilter::shift_frame`]).
+    ///
+    /// # Errors
+    /// When `delta` is not finite.
+    pub fn shift_frame(&mut self, delta: &CartesianReference<D>) -> Result<()> {
+        self.reference.shift_frame(delta)
+    }
+
+    /// Moves the frame the target is given in (see [`ReferenceFilter::set_motion`]): the
+    /// target's velocity and acceleration in (61) include the frame's.
+    ///
+    /// # Errors
+    /// When `motion` is not finite.
+    pub fn set_motion(&mut self, motion: &CartesianReference<D>) -> Result<()> {
+        self.reference.set_motion(motion)
     }
 
     /// Changes the target's speed limit (see [`ReferenceFilter::set_max_speed`]).
@@ -500,5 +583,89 @@ mod tests {
             .unwrap_err();
         assert!(e.to_string().contains("pliability.f_e[0]"), "{e}");
         assert_eq!(m, before, "a rejected input leaves the state unchanged");
+    }
+
+    /// A sinusoidal frame motion of amplitude `a` (m) at `w` (rad/s) along the first axis.
+    fn wave(a: f64, w: f64, t: f64) -> CartesianReference<2> {
+        CartesianReference {
+            x: Vector2::new(a * (w * t).sin(), 0.0),
+            xd: Vector2::new(a * w * (w * t).cos(), 0.0),
+            xdd: Vector2::new(-a * w * w * (w * t).sin(), 0.0),
+        }
+    }
+
+    #[test]
+    fn a_target_fixed_on_a_moving_frame_is_followed_with_its_velocity() {
+        // The frame moves 3 mm at 5 Hz (94 mm/s), beyond the filter's 20 mm/s speed limit:
+        // the limit applies within the frame, so the output follows the frame exactly.
+        let (a, w) = (3e-3, core::f64::consts::TAU * 5.0);
+        let target = Vector2::new(0.4, 0.0);
+        let mut f = ReferenceFilter::new(40.0, DT, target)
+            .unwrap()
+            .with_max_speed(0.02)
+            .unwrap();
+        let mut worst: f64 = 0.0;
+        for n in 0..2000 {
+            let t = n as f64 * DT;
+            f.set_motion(&wave(a, w, t)).unwrap();
+            let r = *f.step(&target);
+            let expected = wave(a, w, t);
+            worst = worst
+                .max((r.x - (target + expected.x)).norm())
+                .max((r.xd - expected.xd).norm() * 1e-3);
+        }
+        assert!(worst < 1e-12, "{worst}");
+        // The pliability model sees the target's velocity: seated on the moving target with
+        // the contact force equal to the desired force, y stays at rest (no B_d v force).
+        let mut m =
+            PliabilityModel::new(ImpedanceParams::<2>::experiment(), 40.0, DT, target).unwrap();
+        let mut y_max: f64 = 0.0;
+        for n in 0..2000 {
+            let t = n as f64 * DT;
+            m.set_motion(&wave(a, w, t)).unwrap();
+            let c = *m.step(&target, &desired(6.5), &desired(6.5)).unwrap();
+            y_max = y_max.max((c.x - (target + wave(a, w, t).x)).norm());
+        }
+        assert!(y_max < 1e-12, "{y_max}");
+    }
+
+    #[test]
+    fn a_new_estimate_of_the_frame_keeps_the_output_continuous() {
+        let target = Vector2::new(0.4, 0.0);
+        let mut f = ReferenceFilter::new(40.0, DT, target).unwrap();
+        for _ in 0..100 {
+            f.step(&target);
+        }
+        let before = *f.state();
+        // The estimate of the frame's motion moves by 0.7 mm and 5 mm/s at once.
+        let delta = CartesianReference {
+            x: Vector2::new(7e-4, 0.0),
+            xd: Vector2::new(5e-3, 0.0),
+            xdd: Vector2::zeros(),
+        };
+        f.shift_frame(&delta).unwrap();
+        assert_eq!(f.state(), &before, "nothing moves at the instant");
+        let mut prev = before;
+        for _ in 0..1000 {
+            let r = *f.step(&target);
+            assert!((r.x - prev.x).norm() < 3e-5, "no jump per 1 ms step");
+            prev = r;
+        }
+        // And it converges to the target on the shifted frame.
+        assert!((f.state().x - (target + delta.x)).norm() < 1e-9);
+        assert!(
+            f.shift_frame(&CartesianReference {
+                x: Vector2::new(f64::NAN, 0.0),
+                ..delta
+            })
+            .is_err()
+        );
+        assert!(
+            f.set_motion(&CartesianReference {
+                xd: Vector2::new(f64::INFINITY, 0.0),
+                ..delta
+            })
+            .is_err()
+        );
     }
 }

@@ -37,6 +37,8 @@ use msp_types::{
 
 use crate::cartesian::CartesianController;
 use crate::error::{ControlError, Result, check_config};
+use crate::motion::{HarmonicMotion, MotionConfig};
+use crate::pliability::CartesianReference;
 
 /// When an exploration happens.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -207,6 +209,12 @@ pub struct MspConfig {
     /// estimate that ran off to explain a contact on the face beside the hole as the seat is
     /// not credible enough to stop on (infinity: no gate).
     pub finish_gate_sigmas: f64,
+    /// What the controller is told of the object's motion (`None`: a static object). With it
+    /// the strategy fits the motion online ([`crate::motion`]), moves the belief with it
+    /// between explorations, and aims at a target that moves with the object: (61) sees the
+    /// target's velocity, and the approach matches the object's motion.
+    #[serde(default)]
+    pub motion: Option<MotionConfig>,
 }
 
 impl Default for MspConfig {
@@ -226,6 +234,7 @@ impl Default for MspConfig {
             log_capacity: 4096,
             tare_s: 0.02,
             finish_gate_sigmas: 3.0,
+            motion: None,
         }
     }
 }
@@ -347,6 +356,20 @@ pub struct MspController<R, G, const N: usize> {
     initial_target_precision: nalgebra::Matrix2<f64>,
     decision: Option<Decision>,
     retreating: bool,
+    /// The object's fitted motion, when the controller was told of one.
+    motion: Option<HarmonicMotion>,
+    /// When the last seated position was given to the motion model.
+    last_seated_observation: Option<f64>,
+    /// The capture time of the last camera frame given to the motion model.
+    last_motion_vision: Option<f64>,
+    /// The time the belief refers to (the object has moved since by the motion model's
+    /// displacement).
+    belief_t: f64,
+    /// Where the controller aims: a target in the fixed frame at a time (the motion model
+    /// carries it along with the object from then).
+    aim: (Vector2<f64>, f64),
+    /// The aim of the last correction (the retreat returns to it).
+    corrected_aim: (Vector2<f64>, f64),
     log: Vec<ExplorationRecord>,
     explorations: u64,
     failures: u64,
@@ -409,6 +432,10 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             })?;
         inner.set_target(*prior.target())?;
         inner.set_desired_force(Vector2::new(-task.f_desired(), 0.0))?;
+        let motion = config
+            .motion
+            .map(|m| HarmonicMotion::new(m, prior.target()))
+            .transpose()?;
         let log = Vec::with_capacity(config.log_capacity);
         let mut msp = Self {
             inner,
@@ -431,6 +458,12 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             initial_target_precision,
             decision: None,
             retreating: false,
+            motion,
+            last_seated_observation: None,
+            last_motion_vision: None,
+            belief_t: 0.0,
+            aim: (*prior.target(), 0.0),
+            corrected_aim: (*prior.target(), 0.0),
             log,
             explorations: 0,
             failures: 0,
@@ -483,6 +516,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         // decision is never taken on a force still rising through the preload.
         let in_range = self.in_range_since.is_some();
         let in_range_for = self.in_range_since.map_or(0.0, |t0| frame.t - t0);
+        let object_velocity = self.object_velocity(frame.t);
         match &mut self.episode {
             Episode::Free { still_since } => {
                 if force >= c.contact_on_n {
@@ -497,7 +531,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                     };
                     return None;
                 }
-                if frame.xd_end.norm() < c.still_speed {
+                if (frame.xd_end - object_velocity).norm() < c.still_speed {
                     let since = *still_since.get_or_insert(frame.t);
                     if frame.t - since >= c.stall_s {
                         *still_since = None;
@@ -571,6 +605,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
     fn track_settling(&mut self, frame: &SensorFrame<N, 2>) {
         let c = self.config.exploration;
         let axial = -self.filtered_force[0];
+        let object_velocity = self.object_velocity(frame.t);
         if let Episode::Contact {
             reference,
             reference_axial_n,
@@ -578,7 +613,8 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             ..
         } = &mut self.episode
         {
-            let moving = frame.xd_end.norm() >= c.still_speed;
+            // At rest relative to the object (a tool seated in a moving hole moves with it).
+            let moving = (frame.xd_end - object_velocity).norm() >= c.still_speed;
             let tolerance = c
                 .settle_tolerance_n
                 .max(c.settle_relative * reference_axial_n.abs());
@@ -601,6 +637,18 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
     ) -> Result<()> {
         self.explorations += 1;
         self.last_exploration_t = Some(now);
+        // The object moved since the belief's time: carry the belief along (a shared
+        // translation of every corner, by the fitted motion).
+        let shift = self.displacement(now).x - self.displacement(self.belief_t).x;
+        if shift != Vector2::zeros() {
+            let mut mean = *self.belief.mean();
+            for i in 0..3 {
+                mean[2 * i] += shift[0];
+                mean[2 * i + 1] += shift[1];
+            }
+            self.belief = FeatureBelief::new(mean, *self.belief.covariance())?;
+        }
+        self.belief_t = now;
         let measurement = match vision {
             Some(v) => {
                 Measurement::from_vision(sample.x_end, msp_types::FeatureVector::from_row_slice(&v))
@@ -633,7 +681,10 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                         FeatureBelief::new(c.mean(), *e.belief.covariance())?
                     }
                 };
-                self.inner.set_target(c.target())?;
+                self.aim = (c.target(), now);
+                self.corrected_aim = self.aim;
+                self.inner
+                    .set_target(c.target() - self.displacement(now).x)?;
             }
             _ => {
                 self.failures += 1;
@@ -741,7 +792,9 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
         raw.validate()?;
         let tared = self.tare(raw);
         let frame = &tared;
+        self.observe_motion(frame)?;
         if self.decision == Some(Decision::Finish) {
+            self.apply_aim(frame.t)?;
             return self.inner.compute(frame);
         }
         self.filter_force(frame);
@@ -778,11 +831,11 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
             self.retreats += 1;
             self.episode = Episode::Free { still_since: None };
             let back = frame.x_end - Vector2::new(self.config.retreat_m, 0.0);
-            self.inner.set_target(back)?;
+            self.aim = (back, frame.t);
             self.inner.set_desired_force(Vector2::zeros())?;
         } else if self.retreating && force < self.config.exploration.contact_off_n {
             self.retreating = false;
-            self.inner.set_target(*self.corrector_target())?;
+            self.aim = self.corrected_aim;
             self.inner
                 .set_desired_force(Vector2::new(-self.task.f_desired(), 0.0))?;
         }
@@ -806,6 +859,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
                 self.explore(frame.t, sample, trigger, velocity, None)?;
             }
         }
+        self.apply_aim(frame.t)?;
         self.inner.compute(frame)
     }
 
@@ -884,9 +938,70 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         }
     }
 
-    fn corrector_target(&self) -> &nalgebra::Vector2<f64> {
-        self.corrector
-            .previous()
-            .map_or(self.inner.target(), |p| p.target())
+    /// The object's displacement at `t` by the fitted motion (zero for a static object).
+    fn displacement(&self, t: f64) -> CartesianReference<2> {
+        self.motion.as_ref().map_or_else(
+            || CartesianReference::at_rest(Vector2::zeros()),
+            |m| m.displacement(t),
+        )
+    }
+
+    /// The object's velocity at `t` by the fitted motion.
+    fn object_velocity(&self, t: f64) -> Vector2<f64> {
+        self.displacement(t).xd
+    }
+
+    /// Feeds the motion model: every fresh camera frame's `B` (at its capture time), and the
+    /// seat's position (the end less the contact's penetration) while the tool is seated.
+    fn observe_motion(&mut self, frame: &SensorFrame<N, 2>) -> Result<()> {
+        let Some(motion) = self.motion.as_mut() else {
+            return Ok(());
+        };
+        let config = *motion.config();
+        let before = motion.displacement(frame.t);
+        let mut observed = false;
+        if let Some(v) = frame
+            .vision
+            .filter(|v| self.last_motion_vision != Some(v.t_capture))
+        {
+            self.last_motion_vision = Some(v.t_capture);
+            let sigma = self.config.estimator.vision.sigma_v_m;
+            let b = Vector2::new(v.features[2], v.features[3]);
+            motion.observe(v.t_capture, &b, sigma)?;
+            observed = true;
+        }
+        let due = self
+            .last_seated_observation
+            .is_none_or(|t| frame.t - t >= config.seated_interval_s);
+        if due
+            && frame.contact == Some(Contact::Seat)
+            && frame.f_e.norm() >= self.config.exploration.contact_on_n
+        {
+            let compliance = self.config.estimator.position.contact_compliance_m_per_n;
+            let seat = frame.x_end + frame.f_e * compliance;
+            motion.observe(frame.t, &seat, config.seated_std_m)?;
+            self.last_seated_observation = Some(frame.t);
+            observed = true;
+        }
+        if observed {
+            // A new fit moves the estimate of the object, not the object: the command stays
+            // continuous and converges to the new estimate at the reference filter's pace.
+            let after = motion.displacement(frame.t);
+            let delta = CartesianReference {
+                x: after.x - before.x,
+                xd: after.xd - before.xd,
+                xdd: after.xdd - before.xdd,
+            };
+            self.inner.shift_target_frame(&delta)?;
+        }
+        Ok(())
+    }
+
+    /// Sets the inner controller's target for time `t`: the aim carried along with the object
+    /// from its time, as a fixed target in the object's frame plus the frame's motion.
+    fn apply_aim(&mut self, t: f64) -> Result<()> {
+        let (target, at) = self.aim;
+        self.inner.set_target(target - self.displacement(at).x)?;
+        self.inner.set_target_motion(&self.displacement(t))
     }
 }

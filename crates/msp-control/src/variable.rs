@@ -101,6 +101,22 @@ impl<const D: usize> VariableImpedance<D> {
         &self.model
     }
 
+    /// A new estimate of the frame's motion (see [`PliabilityModel::shift_frame`]).
+    ///
+    /// # Errors
+    /// When `delta` is not finite.
+    pub fn shift_frame(&mut self, delta: &CartesianReference<D>) -> Result<()> {
+        self.model.shift_frame(delta)
+    }
+
+    /// Moves the frame the target is given in (see [`PliabilityModel::set_motion`]).
+    ///
+    /// # Errors
+    /// When `motion` is not finite.
+    pub fn set_motion(&mut self, motion: &CartesianReference<D>) -> Result<()> {
+        self.model.set_motion(motion)
+    }
+
     /// Changes the target's speed limit (see [`crate::ReferenceFilter::set_max_speed`]).
     ///
     /// # Errors

@@ -11,9 +11,9 @@ use rand_chacha::ChaCha8Rng;
 
 use msp_control::{
     ApproachConfig, CartesianController, Compliance, ControlError, CorrectionPlacement,
-    ExplorationRecord, GuardedApproach, InnerLoop, MspConfig, MspController, PliabilityModel,
-    ReferenceFilter, SlidingDrive, SlidingMode, SlidingModeGains, SpiralParams, SpiralSearch,
-    VariableImpedance, VariableImpedanceParams, guard_depth,
+    ExplorationRecord, GuardedApproach, InnerLoop, MotionConfig, MspConfig, MspController,
+    PliabilityModel, ReferenceFilter, SlidingDrive, SlidingMode, SlidingModeGains, SpiralParams,
+    SpiralSearch, VariableImpedance, VariableImpedanceParams, guard_depth,
 };
 use msp_estimate::{Integration, SamplerKind};
 use msp_plant::{Arm4, WorkpieceConfig, World, WorldConfig, planar_world_at};
@@ -169,6 +169,14 @@ pub fn msp_config(spec: &RunSpec) -> MspConfig {
         Sampler::Hmc => SamplerKind::Hmc,
         Sampler::Exact => SamplerKind::Exact,
     };
+    // The controller is told the platform's frequency and amplitude (not its phase) and fits
+    // the motion online.
+    if spec.amplitude_mm > 0.0 {
+        config.motion = Some(MotionConfig::platform(
+            spec.frequency_hz,
+            spec.amplitude_mm * 1e-3,
+        ));
+    }
     config.corrector.enable_mac = spec.mac;
     config.corrector.enable_itc = spec.itc;
     config

@@ -267,7 +267,7 @@ impl Observed {
             trace.tracking_mm.push((xc - truth.x_end).norm() * 1e3);
             trace
                 .target_error_mm
-                .push((c.cartesian().target() - truth.features.target()).norm() * 1e3);
+                .push((c.cartesian().moving_target() - truth.features.target()).norm() * 1e3);
         }
     }
 }
@@ -323,7 +323,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
     };
     let mut obs = Observed::new(
         spec.replica == 0,
-        *controller.outer().cartesian().target(),
+        controller.outer().cartesian().moving_target(),
         options.trace_capacity,
     );
     let outcome = simulate_observed(
@@ -396,8 +396,9 @@ pub fn run(spec: &RunSpec) -> RunResult {
         false_finish,
         time_to_finish_s: finished.then_some(truth.t),
         seated_at_s,
-        final_target_error_mm: (controller.outer().cartesian().target() - truth.features.target())
-            .norm()
+        final_target_error_mm: (controller.outer().cartesian().moving_target()
+            - truth.features.target())
+        .norm()
             * 1e3,
         final_position_error_mm: (truth.x_end - truth.features.target()).norm() * 1e3,
         max_target_jump_mm,

@@ -109,7 +109,7 @@ impl Method {
                 ..defaults
             },
             Method::MspRigid => Tuned {
-                approach_speed_mm_s: 20.0,
+                approach_speed_mm_s: 30.0,
                 ..defaults
             },
             Method::VariableImpedance => Tuned {
