@@ -155,9 +155,6 @@ pub fn msp_config(spec: &RunSpec) -> MspConfig {
         Placement::Target => CorrectionPlacement::Target,
         Placement::Prior => CorrectionPlacement::Prior,
     };
-    // Seated in a moving hole the end moves with the platform: "at rest" means no faster
-    // than the platform's peak speed (with a margin), as told to the controller.
-    config.exploration.still_speed = config.exploration.still_speed.max(1.5 * peak_speed);
     config.estimator.position.contact_offset_m = 0.0;
     config.estimator.position.contact_compliance_m_per_n = 1.0 / s.contact_stiffness_n_m;
     config.estimator.vision.sigma_v_m = (spec.vision_noise_mm * 1e-3).max(1e-4);
