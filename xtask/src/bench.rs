@@ -611,8 +611,11 @@ mod tests {
         let err = collect(&dir.0, before_now()).unwrap_err();
         assert!(err.contains(&benchmark.display().to_string()), "{err}");
 
-        let err = collect(&dir.0.join("absent"), before_now()).unwrap_err();
-        assert!(err.contains("absent"), "{err}");
+        // A criterion directory that does not exist yet holds no results (no benchmark ran).
+        assert_eq!(
+            collect(&dir.0.join("absent"), before_now()).unwrap(),
+            Vec::new()
+        );
     }
 
     #[test]

@@ -139,6 +139,16 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> CartesianController<R, N, D
         }
     }
 
+    /// Hands the rest of the approach to the compliance: with the impedance, the smoothed
+    /// target jumps to the target and the command stays continuous
+    /// ([`PliabilityModel::jump_reference`]); the other compliances are unchanged (without the
+    /// impedance the jump would be a step of the command itself).
+    pub fn jump_reference(&mut self) {
+        if let Compliance::Impedance(m) = &mut self.compliance {
+            m.jump_reference(&self.target);
+        }
+    }
+
     /// The target in the fixed frame: [`CartesianController::target`] plus the frame's
     /// displacement last set.
     pub fn moving_target(&self) -> SVector<f64, D> {

@@ -143,6 +143,18 @@ impl<const D: usize> ReferenceFilter<D> {
         Ok(())
     }
 
+    /// Jumps to rest at `target` (given in the moving frame, like [`ReferenceFilter::step`]'s):
+    /// the goal and the smoothed target both, the output the target plus the frame's motion.
+    pub fn jump_to(&mut self, target: &SVector<f64, D>) {
+        self.goal = *target;
+        self.smooth = CartesianReference::at_rest(*target);
+        self.state = CartesianReference {
+            x: self.smooth.x + self.motion.x,
+            xd: self.motion.xd,
+            xdd: self.motion.xdd,
+        };
+    }
+
     /// The frame's motion last set.
     pub fn motion(&self) -> &CartesianReference<D> {
         &self.motion
@@ -304,6 +316,18 @@ impl<const D: usize> PliabilityModel<D> {
     /// The reference filter that smooths the target.
     pub fn reference(&self) -> &ReferenceFilter<D> {
         &self.reference
+    }
+
+    /// Hands the rest of the approach to the impedance: the smoothed target jumps to `target`
+    /// and `y` takes the opposite step, so the command `X_c` and its velocity stay where they
+    /// are and (61) closes on the contact force from there. Used once the tool is seated: the
+    /// speed-limited reference would otherwise raise the seat force at only `K_d` times its
+    /// speed (6 N/s at 20 mm/s), while (61) takes it to `F_d` in tens of milliseconds.
+    pub fn jump_reference(&mut self, target: &SVector<f64, D>) {
+        self.reference.jump_to(target);
+        let r = *self.reference.state();
+        self.y = self.command.x - r.x;
+        self.yd = self.command.xd - r.xd;
     }
 
     /// A new estimate of the frame's motion (see [`ReferenceFilter::shift_frame`]).
@@ -667,5 +691,63 @@ mod tests {
             })
             .is_err()
         );
+    }
+
+    #[test]
+    fn jumping_the_reference_keeps_the_command_and_lets_the_impedance_take_the_force() {
+        // The experiment impedance approaching a 1e5 N/m seat at 20 mm/s; the tool touches at
+        // the target's depth. Without the jump the seat force rises at K_d v = 6 N/s; with it,
+        // (61) takes it to k / (k + K_d) F_d within 0.1 s, overshooting by less than 40 %.
+        let (k, fd) = (1e5, 6.5);
+        let dt = 5e-5;
+        let surface = 0.08;
+        let run = |jump: bool| {
+            let mut m = PliabilityModel::new(
+                ImpedanceParams::<2>::experiment(),
+                40.0,
+                dt,
+                Vector2::zeros(),
+            )
+            .unwrap()
+            .with_max_speed(0.02)
+            .unwrap();
+            let target = Vector2::new(surface, 0.0);
+            let mut f_e = Vector2::<f64>::zeros();
+            let (mut touched, mut peak, mut at_100ms) = (None, 0.0_f64, 0.0);
+            for n in 0..200_000 {
+                let t = n as f64 * dt;
+                let before = *m.command();
+                if touched.is_none() && -f_e[0] > 2.0 {
+                    touched = Some(t);
+                    if jump {
+                        m.jump_reference(&target);
+                        assert_eq!(m.command(), &before, "the command stays where it is");
+                    }
+                }
+                let x = m.step(&target, &f_e, &desired(fd)).unwrap().x[0];
+                f_e = Vector2::new(-k * (x - surface).max(0.0), 0.0);
+                if let Some(t0) = touched {
+                    peak = peak.max(-f_e[0]);
+                    if (t - t0 - 0.1).abs() < dt / 2.0 {
+                        at_100ms = -f_e[0];
+                    }
+                }
+            }
+            (peak, at_100ms, -f_e[0])
+        };
+        let expected = k / (k + 300.0) * fd;
+        let (peak, at_100ms, last) = run(true);
+        assert!(
+            (at_100ms - expected).abs() < 0.05 * expected,
+            "{at_100ms} vs {expected}"
+        );
+        assert!(peak < 1.4 * expected, "{peak}");
+        assert!((last - expected).abs() < 1e-6 * expected);
+        let (_, slow, last) = run(false);
+        assert!(
+            slow < 0.5 * expected,
+            "without the jump: {slow} N after 0.1 s"
+        );
+        assert!((last - expected).abs() < 1e-3 * expected, "{last}");
     }
 }

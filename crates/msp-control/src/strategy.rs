@@ -215,6 +215,10 @@ pub struct MspConfig {
     /// target's velocity, and the approach matches the object's motion.
     #[serde(default)]
     pub motion: Option<MotionConfig>,
+    /// On a seat contact, hand the rest of the approach to the impedance
+    /// ([`CartesianController::jump_reference`]): the seat force reaches `F_d` in tens of
+    /// milliseconds instead of rising at `K_d` times the approach speed.
+    pub jump_when_seated: bool,
 }
 
 impl Default for MspConfig {
@@ -235,6 +239,7 @@ impl Default for MspConfig {
             tare_s: 0.02,
             finish_gate_sigmas: 3.0,
             motion: None,
+            jump_when_seated: true,
         }
     }
 }
@@ -685,6 +690,16 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 self.corrected_aim = self.aim;
                 self.inner
                     .set_target(c.target() - self.displacement(now).x)?;
+                // Seated: the impedance takes the force to F_d from here, not the slow
+                // reference.
+                if self.config.jump_when_seated
+                    && matches!(
+                        trigger,
+                        Trigger::Touch(Contact::Seat) | Trigger::Settled(Contact::Seat)
+                    )
+                {
+                    self.inner.jump_reference();
+                }
             }
             _ => {
                 self.failures += 1;

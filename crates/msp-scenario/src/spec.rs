@@ -105,7 +105,7 @@ impl Method {
         };
         match self {
             Method::MspImpedance => Tuned {
-                approach_speed_mm_s: 20.0,
+                approach_speed_mm_s: 30.0,
                 ..defaults
             },
             Method::MspRigid => Tuned {
