@@ -54,6 +54,20 @@ pub fn guard_depth(belief: &FeatureBelief, lateral: f64, config: &ApproachConfig
     Ok(depth - config.sigmas * s_depth - config.standoff_m)
 }
 
+/// Depth past which a tool not yet lined up with the hole must be slow: the shallowest place
+/// the hole's features reach (the rim, where the face begins) less `k sigma_depth` and the
+/// stand-off. A tool off the estimated axis meets the face there, wherever the target is.
+///
+/// # Errors
+/// When `config` is invalid or the belief's mean is not a valid triangle.
+pub fn mouth_guard_depth(belief: &FeatureBelief, config: &ApproachConfig) -> Result<f64> {
+    config.validate()?;
+    let features = HoleFeatures::from_vector(belief.mean())?;
+    let s_depth = belief.covariance()[(2, 2)].max(0.0).sqrt();
+    let rim = features.a()[0].min(features.c()[0]);
+    Ok(rim - config.sigmas * s_depth - config.standoff_m)
+}
+
 /// Settings of the guarded approach.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -72,11 +86,17 @@ pub struct ApproachConfig {
     /// m/s^2 (the reference lags its goal in proportion to the goal's speed, so a goal that
     /// slows gradually arrives with the tool at the contact speed, not past it).
     pub brake_m_s2: f64,
+    /// In free space the command may not pass the guard depth until its lateral distance
+    /// to the target is at most this, m: the tool lines up with the estimated axis first,
+    /// then goes in (a tool that corrected a large lateral error on the way would meet the
+    /// face beside the mouth).
+    pub align_tolerance_m: f64,
 }
 
 impl Default for ApproachConfig {
     /// 100 mm/s in free space, braking at 0.5 m/s^2 to 20 mm/s near and in contact, 5 mm
-    /// stand-off plus 3 standard deviations, 2 N contact.
+    /// stand-off plus 3 standard deviations, 2 N contact, lined up within 0.5 mm before the
+    /// guard.
     fn default() -> Self {
         Self {
             free_speed_m_s: 0.1,
@@ -85,6 +105,7 @@ impl Default for ApproachConfig {
             sigmas: 3.0,
             contact_force_n: 2.0,
             brake_m_s2: 0.5,
+            align_tolerance_m: 5e-4,
         }
     }
 }
@@ -113,6 +134,12 @@ impl ApproachConfig {
         check_config("approach.sigmas", self.sigmas, 0.0, false)?;
         check_config("approach.contact_force_n", self.contact_force_n, 0.0, true)?;
         check_config("approach.brake_m_s2", self.brake_m_s2, 0.0, true)?;
+        check_config(
+            "approach.align_tolerance_m",
+            self.align_tolerance_m,
+            0.0,
+            true,
+        )?;
         Ok(())
     }
 }
@@ -122,7 +149,12 @@ impl ApproachConfig {
 pub struct GuardedApproach {
     config: ApproachConfig,
     guard_depth_m: f64,
-    engaged: bool,
+    /// The guard for a tool not lined up with the target ([`mouth_guard_depth`]).
+    mouth_guard_depth_m: f64,
+    /// A contact was felt: slow for good.
+    touched: bool,
+    /// The last command's depth had passed the guard.
+    past_guard: bool,
 }
 
 impl GuardedApproach {
@@ -136,7 +168,9 @@ impl GuardedApproach {
         Ok(Self {
             config,
             guard_depth_m,
-            engaged: false,
+            mouth_guard_depth_m: guard_depth_m,
+            touched: false,
+            past_guard: false,
         })
     }
 
@@ -150,33 +184,59 @@ impl GuardedApproach {
         self.guard_depth_m
     }
 
-    /// Moves the guard (a new estimate); a non-finite depth is ignored. Once engaged the
-    /// approach stays slow wherever the guard moves.
+    /// Moves the guard (a new estimate); a non-finite depth is ignored. Once a contact was
+    /// felt the approach stays slow wherever the guard moves; before, a guard moved deeper
+    /// (a sharper estimate) lets it speed up again, braking to the new guard.
     pub fn set_guard_depth(&mut self, guard_depth_m: f64) {
         if guard_depth_m.is_finite() {
             self.guard_depth_m = guard_depth_m;
         }
     }
 
-    /// Whether the slow part has begun.
+    /// Moves the guard for a tool not lined up with the target (see [`mouth_guard_depth`]);
+    /// a non-finite depth is ignored. Until it is first set it equals the guard depth.
+    pub fn set_mouth_guard_depth(&mut self, depth_m: f64) {
+        if depth_m.is_finite() {
+            self.mouth_guard_depth_m = depth_m;
+        }
+    }
+
+    /// The guard for a tool not lined up with the target, m (never deeper than the guard).
+    pub fn mouth_guard_depth_m(&self) -> f64 {
+        self.mouth_guard_depth_m.min(self.guard_depth_m)
+    }
+
+    /// The guard that holds for a tool `lateral_offset_m` from the target's line: the guard
+    /// depth once lined up (within `align_tolerance_m`), the mouth's guard before.
+    pub fn guard_for(&self, lateral_offset_m: f64) -> f64 {
+        if lateral_offset_m.abs() <= self.config.align_tolerance_m {
+            self.guard_depth_m
+        } else {
+            self.mouth_guard_depth_m()
+        }
+    }
+
+    /// Whether the approach is slow: a contact was felt, or the last command had passed the
+    /// guard.
     pub fn engaged(&self) -> bool {
-        self.engaged
+        self.touched || self.past_guard
     }
 
     /// The speed limit for this control period, given the depth the tool is heading to
-    /// (`depth_m`: the command's) and the measured force magnitude
-    /// (`force_n`), m/s: the free speed, braking to arrive at the guard depth at the contact
+    /// (`depth_m`: the command's), the measured force magnitude (`force_n`) and the command's
+    /// lateral distance to the target's line (`lateral_offset_m`; the guard is the mouth's
+    /// until it is lined up, [`GuardedApproach::guard_for`]), m/s: the free speed, braking to arrive at the guard depth at the contact
     /// speed (`v = min(v_free, sqrt(v_contact^2 + 2 a (guard - depth)))`), and the contact
-    /// speed once the depth has passed the guard or a contact was felt.
-    pub fn speed(&mut self, depth_m: f64, force_n: f64) -> f64 {
+    /// speed while the depth is past the guard and for good once a contact was felt.
+    pub fn speed(&mut self, depth_m: f64, force_n: f64, lateral_offset_m: f64) -> f64 {
+        let guard = self.guard_for(lateral_offset_m);
         let c = &self.config;
-        if !self.engaged && (depth_m >= self.guard_depth_m || force_n >= c.contact_force_n) {
-            self.engaged = true;
-        }
-        if self.engaged {
+        self.touched |= force_n >= c.contact_force_n;
+        self.past_guard = depth_m >= guard;
+        if self.engaged() {
             return c.contact_speed_m_s;
         }
-        let to_go = (self.guard_depth_m - depth_m).max(0.0);
+        let to_go = (guard - depth_m).max(0.0);
         let braking =
             (c.contact_speed_m_s * c.contact_speed_m_s + 2.0 * c.brake_m_s2 * to_go).sqrt();
         braking.min(c.free_speed_m_s)
@@ -228,24 +288,38 @@ mod tests {
     }
 
     #[test]
-    fn the_approach_turns_slow_at_the_guard_or_a_contact_and_stays_slow() {
+    fn the_approach_turns_slow_at_the_guard_and_for_good_at_a_contact() {
         let c = ApproachConfig::default();
         let mut a = GuardedApproach::new(c, 0.05).unwrap();
-        assert_eq!(a.speed(0.0, 0.0), c.free_speed_m_s);
+        assert_eq!(a.speed(0.0, 0.0, 0.0), c.free_speed_m_s);
         // Braking: (0.1^2 - 0.02^2) / (2 x 0.5) = 9.6 mm before the guard the free speed ends.
-        assert_eq!(a.speed(0.05 - 0.0097, 1.0), c.free_speed_m_s);
-        let v = a.speed(0.05 - 0.004, 1.0);
+        assert_eq!(a.speed(0.05 - 0.0097, 1.0, 0.0), c.free_speed_m_s);
+        let v = a.speed(0.05 - 0.004, 1.0, 0.0);
         assert!(
             (v - (0.02f64.powi(2) + 2.0 * 0.5 * 0.004).sqrt()).abs() < 1e-12,
             "{v}"
         );
         assert!(!a.engaged());
-        assert_eq!(a.speed(0.05, 0.0), c.contact_speed_m_s);
+        assert_eq!(a.speed(0.05, 0.0, 0.0), c.contact_speed_m_s);
+        assert!(a.engaged());
+        // A sharper estimate moves the guard deeper: free again, braking to the new guard.
         a.set_guard_depth(1.0);
-        assert_eq!(a.speed(0.0, 0.0), c.contact_speed_m_s);
+        assert_eq!(a.speed(0.05, 0.0, 0.0), c.free_speed_m_s);
+        assert!(!a.engaged());
         let mut b = GuardedApproach::new(c, 0.05).unwrap();
-        assert_eq!(b.speed(0.0, 2.5), c.contact_speed_m_s);
+        assert_eq!(b.speed(0.0, 2.5, 0.0), c.contact_speed_m_s);
         assert!(b.engaged());
+        // After a contact the guard no longer matters.
+        b.set_guard_depth(1.0);
+        assert_eq!(b.speed(0.0, 0.0, 0.0), c.contact_speed_m_s);
+        // Off the target's line the mouth's guard holds: slow past it, wherever the guard.
+        let mut m = GuardedApproach::new(c, 0.08).unwrap();
+        m.set_mouth_guard_depth(0.03);
+        assert_eq!(m.mouth_guard_depth_m(), 0.03);
+        assert_eq!(m.guard_for(0.01), 0.03);
+        assert_eq!(m.guard_for(1e-4), 0.08);
+        assert_eq!(m.speed(0.04, 0.0, 0.01), c.contact_speed_m_s);
+        assert_eq!(m.speed(0.04, 0.0, 0.0), c.free_speed_m_s);
         let bad = ApproachConfig {
             contact_speed_m_s: 1.0,
             ..c

@@ -214,6 +214,32 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> CartesianController<R, N, D
         self.sliding.as_ref()
     }
 
+    /// The target the compliance steers to this period: the target itself, or, during a
+    /// guarded approach in free space while the command is not yet lined up with it
+    /// (laterally farther than `align_tolerance_m`), the target held back so the command
+    /// stays before the mouth's guard depth (the command leads the smoothed target by the lead the
+    /// compliance has built up, `F_d / K_d` in free space with the impedance).
+    fn aligned_target(&self) -> SVector<f64, D> {
+        let mut target = self.target;
+        if let Some(a) = &self.approach
+            && !a.engaged()
+            && self.lateral_offset() > a.config().align_tolerance_m
+        {
+            let lead = (self.command.x[0] - self.smoothed_target().x[0]).max(0.0);
+            target[0] = target[0].min(a.mouth_guard_depth_m() - lead);
+        }
+        target
+    }
+
+    /// The command's distance from the target's line (the axes other than the insertion
+    /// axis 0), m.
+    fn lateral_offset(&self) -> f64 {
+        (1..D)
+            .map(|i| (self.command.x[i] - self.target[i]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// One control period: shape `X_c`, then command the robot.
     ///
     /// # Errors
@@ -223,18 +249,20 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> CartesianController<R, N, D
         // The approach reads the command's depth: the tool tracks `X_c`, which in free space
         // leads the smoothed target by `F_d / K_d` (the pliability model pushes for its force).
         let depth = self.command.x[0];
+        let lateral = self.lateral_offset();
         if let Some(speed) = self
             .approach
             .as_mut()
-            .map(|a| a.speed(depth, frame.f_e.norm()))
+            .map(|a| a.speed(depth, frame.f_e.norm(), lateral))
             && speed != self.reference().max_speed()
         {
             self.set_max_speed(speed)?;
         }
+        let target = self.aligned_target();
         self.command = match &mut self.compliance {
-            Compliance::Impedance(m) => *m.step(&self.target, &frame.f_e, &self.f_desired)?,
-            Compliance::Rigid(f) => *f.step(&self.target),
-            Compliance::Variable(v) => *v.step(&self.target, &frame.f_e, &self.f_desired)?,
+            Compliance::Impedance(m) => *m.step(&target, &frame.f_e, &self.f_desired)?,
+            Compliance::Rigid(f) => *f.step(&target),
+            Compliance::Variable(v) => *v.step(&target, &frame.f_e, &self.f_desired)?,
         };
         match &self.inner {
             InnerLoop::SlidingMode(sm) => {
@@ -320,5 +348,49 @@ mod tests {
         assert!((c.command().x - Vector2::new(0.002, 0.0)).norm() < 1e-9);
         frame.qd[1] = f64::INFINITY;
         assert!(c.step(&frame).is_err());
+    }
+
+    #[test]
+    fn a_guarded_approach_lines_up_with_the_target_before_the_mouth() {
+        use crate::approach::{ApproachConfig, GuardedApproach};
+        // From (0, 15 mm) to a target 120 mm deep on the axis; the mouth's guard at 40 mm,
+        // the guard on the axis at 110 mm. The impedance's command leads its reference by
+        // F_d / K_d, so the hold must account for the lead too.
+        let model = PliabilityModel::new(
+            ImpedanceParams::experiment(),
+            40.0,
+            1e-3,
+            Vector2::new(0.0, 0.015),
+        )
+        .unwrap();
+        let mut approach = GuardedApproach::new(ApproachConfig::default(), 0.11).unwrap();
+        approach.set_mouth_guard_depth(0.04);
+        let mut c = CartesianController::new(
+            Stage,
+            Compliance::Impedance(model),
+            InnerLoop::PositionServo,
+            Vector2::new(0.12, 0.0),
+            Vector2::new(-6.5, 0.0),
+        )
+        .unwrap()
+        .with_approach(approach);
+        let frame = SensorFrame::zeroed(0.0);
+        let (mut deepest_unaligned, mut aligned_at) = (0.0_f64, None);
+        for n in 0..6000 {
+            c.compute(&frame).unwrap();
+            let x = c.command().x;
+            if x[1].abs() > 5e-4 {
+                deepest_unaligned = deepest_unaligned.max(x[0]);
+            } else if aligned_at.is_none() {
+                aligned_at = Some(n);
+            }
+        }
+        assert!(aligned_at.is_some(), "it lines up");
+        assert!(
+            deepest_unaligned <= 0.04 + 1e-3,
+            "off the axis it stays before the mouth's guard: {deepest_unaligned}"
+        );
+        // Then it goes in: past the mouth, towards the target.
+        assert!(c.command().x[0] > 0.1, "{}", c.command().x[0]);
     }
 }

@@ -34,7 +34,9 @@ pub mod strategy;
 mod test_stage;
 pub mod variable;
 
-pub use approach::{ApproachConfig, GuardedApproach, first_contact_depth, guard_depth};
+pub use approach::{
+    ApproachConfig, GuardedApproach, first_contact_depth, guard_depth, mouth_guard_depth,
+};
 pub use cartesian::{CartesianController, Compliance, InnerLoop};
 pub use drive::SlidingDrive;
 pub use error::{ControlError, Result};

@@ -944,12 +944,16 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             return;
         };
         // A mean that is not a valid triangle (possible in principle for a widely spread
-        // cloud) keeps the old guard.
-        if let (Ok(depth), Some(a)) = (
-            crate::approach::guard_depth(&self.belief, lateral, &config),
-            self.inner.approach_mut(),
-        ) {
-            a.set_guard_depth(depth);
+        // cloud) keeps the old guards.
+        let guard = crate::approach::guard_depth(&self.belief, lateral, &config);
+        let mouth = crate::approach::mouth_guard_depth(&self.belief, &config);
+        if let Some(a) = self.inner.approach_mut() {
+            if let Ok(depth) = guard {
+                a.set_guard_depth(depth);
+            }
+            if let Ok(depth) = mouth {
+                a.set_mouth_guard_depth(depth);
+            }
         }
     }
 

@@ -13,7 +13,7 @@ use msp_control::{
     ApproachConfig, CartesianController, Compliance, ControlError, CorrectionPlacement,
     ExplorationRecord, GuardedApproach, InnerLoop, MotionConfig, MspConfig, MspController,
     PliabilityModel, ReferenceFilter, SlidingDrive, SlidingMode, SlidingModeGains, SpiralParams,
-    SpiralSearch, VariableImpedance, VariableImpedanceParams, guard_depth,
+    SpiralSearch, VariableImpedance, VariableImpedanceParams, guard_depth, mouth_guard_depth,
 };
 use msp_estimate::{Integration, SamplerKind};
 use msp_plant::{Arm4, WorkpieceConfig, World, WorldConfig, planar_world_at};
@@ -125,6 +125,10 @@ pub fn approach(spec: &RunSpec, belief: &FeatureBelief) -> Result<GuardedApproac
     };
     guard_depth(belief, belief.mean()[3], &config)
         .and_then(|depth| GuardedApproach::new(config, depth))
+        .and_then(|mut a| {
+            a.set_mouth_guard_depth(mouth_guard_depth(belief, &config)?);
+            Ok(a)
+        })
         .map_err(|e| ScenarioError::Build {
             scenario: spec.scenario.clone(),
             index: spec.index,
