@@ -5,20 +5,28 @@
 //! The setting used here (stated, not tuned per case): the experiment impedance of 5.2.1
 //! (`M_d = 0.2`, `B_d = 101`, `K_d = 300`) with the sliding mode at a scaled `lambda = 2000`
 //! (`phi = K-hat / lambda`), the controller at 50 us (`lambda T = 0.1`) on a 50 us plant
-//! step (the matrix's scaled setting), contact stiffness 1e5 N/m, the
-//! reference approaching at 30 mm/s, `F_d = 6.5` N, and the random walk `Sigma_Delta` of (6)
-//! set to the platform's peak speed times one settling time. The inner loop must track faster
-//! than the outer force loop closes (`B_d / (k + K_d)` = 1 ms here); see docs/equations.md.
+//! step (the matrix's scaled setting), contact stiffness 1e5 N/m, the guarded approach (100 mm/s
+//! in free space, 30 mm/s near and in contact), `F_d = 6.5` N, the random walk `Sigma_Delta` of
+//! (6) a shared translation at the platform's peak speed times one settling time, the
+//! platform's motion (frequency, amplitude, axis) told to the controller and fitted online, the
+//! Bayesian product as the weighting. As in the matrix the tool starts on the axis the initial
+//! belief says, 50 mm in front of its mouth (the camera sees the hole until the tool is within
+//! `d_v`), and the belief is a rigid shift of the hole by the initial error. The seeds (0-40,
+//! 5000-5099, 6000-6099, 7000-7039) are apart from the matrix's. The inner loop must track
+//! faster than the outer force loop closes (`B_d / (k + K_d)` = 1 ms here); see
+//! docs/equations.md.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use msp::control::{
-    CartesianController, Compliance, ImpedanceParams, InnerLoop, MspConfig, MspController,
-    PliabilityModel, SlidingMode, SlidingModeGains,
+    ApproachConfig, CartesianController, Compliance, GuardedApproach, ImpedanceParams, InnerLoop,
+    MotionConfig, MspConfig, MspController, PliabilityModel, SlidingMode, SlidingModeGains,
+    guard_depth, mouth_guard_depth,
 };
-use msp::plant::{SimulateOptions, StopReason, WorldConfig, planar_world, simulate};
-use msp::types::{Controller, Decision, FeatureBelief, TaskSpec};
-use nalgebra::{Matrix4, Vector2, Vector4, Vector6};
+use msp::estimate::Integration;
+use msp::plant::{SimulateOptions, StopReason, WorldConfig, planar_world_at, simulate};
+use msp::types::{Controller, Decision, FeatureBelief, TaskSpec, feature_covariance};
+use nalgebra::{Matrix4, Vector2, Vector4};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -39,25 +47,57 @@ struct Run {
     explorations: u64,
 }
 
-/// One insertion from an initial feature error `error` (m, applied to every vertex), with the
-/// platform moving `amplitude_m` at `frequency_hz` along the insertion axis.
-fn insert(seed: u64, error: Vector2<f64>, amplitude_m: f64, frequency_hz: f64) -> Run {
+/// Where a run starts and what the hole does.
+#[derive(Debug, Clone, Copy)]
+struct Conditions {
+    /// Initial feature error, m (the whole triangle shifted).
+    error: Vector2<f64>,
+    /// Platform amplitude, m, and frequency, Hz.
+    amplitude_m: f64,
+    frequency_hz: f64,
+    /// Tool tip in front of the estimated mouth, on the estimated axis, m (50 mm: beyond the
+    /// camera's occlusion distance, as in the matrix; 5 mm: inside it, no camera frame).
+    standoff_m: f64,
+}
+
+impl Conditions {
+    fn static_hole(error: Vector2<f64>) -> Self {
+        Self {
+            error,
+            amplitude_m: 0.0,
+            frequency_hz: 1.0,
+            standoff_m: 0.05,
+        }
+    }
+
+    fn moving(error: Vector2<f64>, amplitude_m: f64, frequency_hz: f64) -> Self {
+        Self {
+            amplitude_m,
+            frequency_hz,
+            ..Self::static_hole(error)
+        }
+    }
+}
+
+/// One insertion under `c`: the tool starts on the axis the initial belief says, the belief a
+/// rigid shift of the hole by the error (its standard deviation the error's size, one shared
+/// translation plus 0.5 mm for the shape), the guarded approach, the platform's motion told
+/// to the controller (frequency, amplitude, axis) and fitted online.
+fn insert(seed: u64, c: Conditions) -> Run {
     let mut wc = WorldConfig {
         seed,
         dt_s: PLANT_STEP,
         ..WorldConfig::default()
     };
     wc.contact.stiffness_n_m = STIFFNESS;
-    wc.object.motion.amplitude_m = amplitude_m;
-    wc.object.motion.frequency_hz = frequency_hz;
-    let mut world = planar_world(&wc, 0.005).unwrap();
+    wc.object.motion.amplitude_m = c.amplitude_m;
+    wc.object.motion.frequency_hz = c.frequency_hz;
+    let start = Vector2::new(-c.standoff_m, 0.0) + c.error;
+    let mut world = planar_world_at(&wc, start).unwrap();
 
-    let mut mean = world.truth().features.to_vector();
-    for i in 0..3 {
-        mean[2 * i] += error[0];
-        mean[2 * i + 1] += error[1];
-    }
-    let initial = FeatureBelief::diagonal(mean, Vector6::repeat(error.norm().max(1e-3))).unwrap();
+    let mean = world.truth().features.translated(&c.error).to_vector();
+    let sigma = c.error.norm().max(1e-3);
+    let initial = FeatureBelief::new(mean, feature_covariance(&[0.5e-3; 6], &[sigma; 2])).unwrap();
 
     let x0 = world.frame().x_end;
     let model = PliabilityModel::new(ImpedanceParams::experiment(), 40.0, DT, x0)
@@ -72,6 +112,13 @@ fn insert(seed: u64, error: Vector2<f64>, amplitude_m: f64, frequency_hz: f64) -
         world.frame().q,
     )
     .unwrap();
+    let approach = ApproachConfig {
+        contact_speed_m_s: 0.03,
+        ..ApproachConfig::default()
+    };
+    let mut guarded =
+        GuardedApproach::new(approach, guard_depth(&initial, mean[3], &approach).unwrap()).unwrap();
+    guarded.set_mouth_guard_depth(mouth_guard_depth(&initial, &approach).unwrap());
     let inner = CartesianController::new(
         world.robot().clone(),
         Compliance::Impedance(model),
@@ -79,24 +126,26 @@ fn insert(seed: u64, error: Vector2<f64>, amplitude_m: f64, frequency_hz: f64) -
         x0,
         Vector2::zeros(),
     )
-    .unwrap();
+    .unwrap()
+    .with_approach(guarded);
     let mut config = MspConfig::default();
-    // Sigma_Delta of (6) is the object's motion between explorations: the platform's peak speed
-    // over one settling time, at least the static default.
-    let motion = core::f64::consts::TAU * frequency_hz * amplitude_m * config.exploration.settle_s;
-    config.estimator.random_walk_std_m = [motion.max(config.estimator.random_walk_std_m[0]); 6];
-    // The plant's contact: penetration F / k, no constant offset.
+    // Sigma_Delta of (6): the platform's peak speed over one settling time, one translation.
+    let peak_speed = core::f64::consts::TAU * c.frequency_hz * c.amplitude_m;
+    config.estimator.translation_walk_std_m = [peak_speed * config.exploration.settle_s; 2];
+    if c.amplitude_m > 0.0 {
+        config.motion = Some(MotionConfig::platform(c.frequency_hz, c.amplitude_m));
+    }
+    // The plant's contact: penetration F / k, no constant offset; the camera's noise.
     config.estimator.position.contact_offset_m = 0.0;
     config.estimator.position.contact_compliance_m_per_n = 1.0 / STIFFNESS;
+    config.estimator.vision.sigma_v_m = 1e-3;
+    // The Bayesian product (the matrix's default): a camera frame counts.
+    config.estimator.integration = Integration::Product;
     let task = TaskSpec::new(5.0, 6.5, 10.0).unwrap();
-    let mut msp = MspController::new(
-        inner,
-        config,
-        task,
-        initial,
-        ChaCha8Rng::seed_from_u64(seed),
-    )
-    .unwrap();
+    // The world's noise reads stream 0 of the seed, the particles stream 1.
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(1);
+    let mut msp = MspController::new(inner, config, task, initial, rng).unwrap();
 
     let options = SimulateOptions {
         trace_every_steps: 1,
@@ -113,7 +162,7 @@ fn insert(seed: u64, error: Vector2<f64>, amplitude_m: f64, frequency_hz: f64) -
             .iter()
             .map(|s| s.force.norm())
             .fold(0.0, f64::max),
-        target_error: (msp.inner().target() - record.truth.features.target()).norm(),
+        target_error: (msp.inner().moving_target() - record.truth.features.target()).norm(),
         explorations: msp.explorations(),
     }
 }
@@ -159,65 +208,112 @@ fn inserts_into_a_static_hole_from_3_mm_errors() {
     {
         check(
             &format!("static, error {:?} m", error.as_slice()),
-            &insert(i as u64, error, 0.0, 1.0),
+            &insert(i as u64, Conditions::static_hole(error)),
         );
     }
 }
 
 #[test]
-fn inserts_into_a_hole_moving_1_mm_at_1_hz() {
-    for (i, error) in [Vector2::new(0.0, 0.003), Vector2::new(0.003, 0.0)]
-        .into_iter()
-        .enumerate()
-    {
-        check(
-            &format!("A = 1 mm, f = 1 Hz, error {:?} m", error.as_slice()),
-            &insert(10 + i as u64, error, 0.001, 1.0),
+fn inserts_into_a_hole_moving_1_mm_at_1_hz_and_3_mm_at_5_hz() {
+    for (i, (a, f)) in [(0.001, 1.0), (0.003, 5.0)].into_iter().enumerate() {
+        for (j, error) in [Vector2::new(0.0, 0.003), Vector2::new(0.003, 0.0)]
+            .into_iter()
+            .enumerate()
+        {
+            check(
+                &format!("A = {a} m, f = {f} Hz, error {:?} m", error.as_slice()),
+                &insert(
+                    10 + 2 * i as u64 + j as u64,
+                    Conditions::moving(error, a, f),
+                ),
+            );
+        }
+    }
+}
+
+#[test]
+fn a_15_mm_lateral_error_lines_up_before_the_mouth_and_inserts() {
+    check(
+        "static, error 15 mm lateral",
+        &insert(20, Conditions::static_hole(Vector2::new(0.0, 0.015))),
+    );
+}
+
+#[test]
+fn a_tool_that_lands_on_the_face_never_finishes() {
+    // Started inside the camera's occlusion distance with a 12 mm lateral error, no frame
+    // corrects the belief: the tool lines up with the wrong axis and lands on the face beside
+    // the mouth. The face's axial force is classified as a seat; the strategy must never say
+    // Finish there, and the safety layer keeps the force near F_max. (Recovering from the
+    // landing, a search on the face, is not built yet: the run times out.)
+    for seed in [30, 31] {
+        let run = insert(
+            seed,
+            Conditions {
+                standoff_m: 0.005,
+                ..Conditions::static_hole(Vector2::new(0.0, 0.012))
+            },
         );
+        eprintln!(
+            "face landing (seed {seed}): stop {:?}, truth finished {}, peak {:.2} N",
+            run.stop, run.truth_finished, run.peak_force
+        );
+        assert!(!run.truth_finished);
+        assert_ne!(run.decided, Some(Decision::Finish), "no Finish on the face");
+        assert!(run.peak_force < 15.0, "peak {}", run.peak_force);
     }
 }
 
 /// Runs `n` seeded insertions from `seed0` (3 mm errors cycled over the four directions) and
-/// checks: no Finish while the ground truth says unfinished, Finish within 4 s in at least 95 %,
-/// and no contact force at or above F_max.
-fn over_seeds(seed0: u64, n: u64, amplitude_m: f64) {
+/// checks: no Finish while the ground truth says unfinished, and success (Finish within 4 s
+/// while the ground truth says finished, the contact force below F_max throughout) in at
+/// least 95 %; returns the largest peak force.
+fn over_seeds(seed0: u64, n: u64, amplitude_m: f64, frequency_hz: f64) -> f64 {
     let errors = [
         Vector2::new(0.0, 0.003),
         Vector2::new(0.0, -0.003),
         Vector2::new(0.003, 0.0),
         Vector2::new(-0.003, 0.0),
     ];
-    let (mut finished, mut false_finish, mut peak, mut time) = (0u64, 0u64, 0.0f64, 0.0);
+    let (mut succeeded, mut false_finish, mut peak, mut time) = (0u64, 0u64, 0.0f64, 0.0);
     for k in 0..n {
-        let run = insert(seed0 + k, errors[(k % 4) as usize], amplitude_m, 1.0);
+        let c = Conditions::moving(errors[(k % 4) as usize], amplitude_m, frequency_hz);
+        let run = insert(seed0 + k, c);
         let decided = run.decided == Some(Decision::Finish);
         if decided && !run.truth_finished {
             false_finish += 1;
         }
-        if decided && run.truth_finished && run.t < 4.0 {
-            finished += 1;
+        if decided && run.truth_finished && run.t < 4.0 && run.peak_force < 10.0 {
+            succeeded += 1;
             time += run.t;
         }
         peak = peak.max(run.peak_force);
     }
     let summary = format!(
-        "A = {amplitude_m} m, seeds {seed0}..{}: {finished}/{n} finished within 4 s (mean {:.2} s), \
-         {false_finish} false Finish, peak force {peak:.2} N",
+        "A = {amplitude_m} m, f = {frequency_hz} Hz, seeds {seed0}..{}: {succeeded}/{n} \
+         succeeded within 4 s (mean {:.2} s), {false_finish} false Finish, peak force {peak:.2} N",
         seed0 + n,
-        time / finished.max(1) as f64
+        time / succeeded.max(1) as f64
     );
     eprintln!("{summary}");
     assert_eq!(false_finish, 0, "{summary}");
-    assert!(finished * 100 >= 95 * n, "{summary}");
-    assert!(peak < 10.0, "{summary}");
+    assert!(succeeded * 100 >= 95 * n, "{summary}");
+    peak
 }
 
 #[test]
 fn over_100_seeds_a_static_hole_never_finishes_falsely() {
-    over_seeds(5000, 100, 0.0);
+    assert!(over_seeds(5000, 100, 0.0, 1.0) < 10.0);
 }
 
 #[test]
 fn over_100_seeds_a_moving_hole_never_finishes_falsely() {
-    over_seeds(6000, 100, 0.001);
+    assert!(over_seeds(6000, 100, 0.001, 1.0) < 10.0);
+}
+
+#[test]
+fn over_40_seeds_a_hole_moving_3_mm_at_5_hz_inserts() {
+    // 94 mm/s at the platform's peak: an impact at that speed alone can pass F_max, so the
+    // bound here is the success rate (force included) and a peak bounded by the safety layer.
+    assert!(over_seeds(7000, 40, 0.003, 5.0) < 12.0);
 }
