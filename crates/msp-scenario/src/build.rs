@@ -101,15 +101,38 @@ pub fn initial_belief(spec: &RunSpec, world: &World<Arm4, 4>) -> Result<FeatureB
     }
 }
 
+/// How far beyond the camera's occlusion distance the estimated target lies at the start
+/// (with `clear_of_occlusion`), m.
+pub const CLEARANCE_BEYOND_OCCLUSION_M: f64 = 0.03;
+
 /// Where the tool tip starts, relative to the true mouth on the true axis at time 0, m: on
 /// the estimated axis in front of the estimated mouth ([`Start::EstimatedAxis`]) or on the
-/// true axis ([`Start::TrueAxis`]), `standoff_mm` in front.
-pub fn start_offset(spec: &RunSpec) -> Vector2<f64> {
-    let standoff = Vector2::new(-spec.standoff_mm * 1e-3, 0.0);
-    match spec.start {
+/// true axis ([`Start::TrueAxis`]), `standoff_mm` in front, or farther when
+/// `clear_of_occlusion` asks the target to lie [`CLEARANCE_BEYOND_OCCLUSION_M`] beyond the
+/// camera's occlusion distance (the stand-off is then `d_v` + 30 mm less the hole's depth).
+///
+/// # Errors
+/// When the run's workpiece is invalid.
+pub fn start_offset(spec: &RunSpec) -> Result<Vector2<f64>> {
+    let mut standoff = spec.standoff_mm * 1e-3;
+    if spec.clear_of_occlusion {
+        let wc = world_config(spec);
+        let depth = msp_plant::Workpiece::new(&wc.workpiece)
+            .map_err(|e| ScenarioError::Build {
+                scenario: spec.scenario.clone(),
+                index: spec.index,
+                message: format!("workpiece: {e}"),
+            })?
+            .features()
+            .b()[0];
+        let clear = wc.sensors.camera.occlusion_distance_m + CLEARANCE_BEYOND_OCCLUSION_M - depth;
+        standoff = standoff.max(clear);
+    }
+    let standoff = Vector2::new(-standoff, 0.0);
+    Ok(match spec.start {
         Start::EstimatedAxis => standoff + initial_shift(spec),
         Start::TrueAxis => standoff,
-    }
+    })
 }
 
 /// The guarded approach of a run: 100 mm/s in free space, the method's tuned approach speed
@@ -325,7 +348,7 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, RunController)> {
     let max_speed = tuned.approach_speed_mm_s * 1e-3;
     let task = task(&s)?;
     let world =
-        planar_world_at(&world_config(spec), start_offset(spec)).map_err(|e| fail("world", &e))?;
+        planar_world_at(&world_config(spec), start_offset(spec)?).map_err(|e| fail("world", &e))?;
     let initial = initial_belief(spec, &world)?;
     let guarded = approach(spec, &initial)?;
     let x0 = world.frame().x_end;

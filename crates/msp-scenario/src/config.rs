@@ -23,7 +23,8 @@
 //! hash of the name, so a scenario's seeds do not change when others are added or filtered
 //! out; two runs of a matrix never share a seed),
 //! and the grid fields `method`, `setting`, `workpiece`, `initial_error_mm`, `error_axis`,
-//! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `start`, `placement`,
+//! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `clear_of_occlusion`, `start`,
+//! `placement`,
 //! `uncertainty`, `mac`, `itc`, `weighting`,
 //! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
 //! overrides of the methods' tuned parameters `approach_speed_mm_s`, `vi_rate_per_s`,
@@ -163,6 +164,7 @@ grid! {
     frequency_hz: f64,
     duration_s: f64,
     standoff_mm: f64,
+    clear_of_occlusion: bool,
     start: Start,
     placement: Placement,
     uncertainty: Uncertainty,

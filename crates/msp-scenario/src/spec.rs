@@ -301,8 +301,15 @@ pub struct RunSpec {
     pub frequency_hz: f64,
     /// Longest simulated time, s.
     pub duration_s: f64,
-    /// Tool tip in front of the hole mouth at the start, mm.
+    /// Tool tip in front of the hole mouth at the start, mm (at least; see
+    /// `clear_of_occlusion`).
     pub standoff_mm: f64,
+    /// The start moves back along the axis until the estimated target lies 30 mm beyond the
+    /// camera's occlusion distance `d_v`, so the camera sees the hole before the tool comes
+    /// near it (a shallow hole needs a longer stand-off than a deep one); `false` keeps
+    /// `standoff_mm` as it is (a start inside `d_v`).
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub clear_of_occlusion: bool,
     /// Where the tool starts.
     #[serde(default)]
     pub start: Start,
@@ -355,6 +362,14 @@ fn one() -> u32 {
     1
 }
 
+fn yes() -> bool {
+    true
+}
+
+fn is_true(v: &bool) -> bool {
+    *v
+}
+
 fn is_one(v: &u32) -> bool {
     *v == 1
 }
@@ -382,6 +397,7 @@ impl Default for RunSpec {
             frequency_hz: 1.0,
             duration_s: 5.0,
             standoff_mm: 50.0,
+            clear_of_occlusion: true,
             start: Start::EstimatedAxis,
             placement: Placement::Target,
             uncertainty: Uncertainty::Rigid,
