@@ -28,8 +28,8 @@
 //! `uncertainty`, `mac`, `itc`, `weighting`,
 //! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
 //! overrides of the methods' tuned parameters `approach_speed_mm_s`, `vi_rate_per_s`,
-//! `spiral_pitch_mm`, and the overrides of the setting's `control_period_ms` and
-//! `contact_stiffness_n_m` (see
+//! `spiral_pitch_mm`, and the overrides of the setting's `control_period_ms`,
+//! `contact_stiffness_n_m`, `impedance_m_d` and `lambda` (see
 //! [`RunSpec`] for their meaning and units). An unknown field, a bad value or an
 //! out-of-range value is an error naming the line and the field.
 
@@ -181,6 +181,8 @@ grid! {
     spiral_pitch_mm: f64 as Some,
     control_period_ms: f64 as Some,
     contact_stiffness_n_m: f64 as Some,
+    impedance_m_d: f64 as Some,
+    lambda: f64 as Some,
 }
 
 #[derive(Debug, Deserialize)]
@@ -524,12 +526,31 @@ duration_s = 4
 
     #[test]
     fn the_shipped_matrices_parse() {
-        for (text, name) in [(DEFAULT_MATRIX, "default"), (QUICK_MATRIX, "quick")] {
+        let sweep = include_str!("../scenarios/paper-impedance.toml");
+        for (text, name) in [
+            (DEFAULT_MATRIX, "default"),
+            (QUICK_MATRIX, "quick"),
+            (sweep, "paper-impedance"),
+        ] {
             let s = parse(text, name).unwrap();
             assert!(!s.is_empty());
             let runs = select(&s, &Selection::default()).unwrap();
             assert!(runs.iter().all(|r| r.validate().is_ok()));
         }
+        // The sweep's grid: six inertias at two lambdas, the printed values among them.
+        let runs = select(&parse(sweep, "s").unwrap(), &Selection::default()).unwrap();
+        assert_eq!(runs.len(), 24);
+        assert!(
+            runs.iter()
+                .any(|r| r.impedance_m_d == Some(1e-7) && r.lambda == Some(50_000.0))
+        );
+        // And an override is checked: a lambda the setting's period cannot resolve.
+        let fast = RunSpec {
+            lambda: Some(2e5),
+            setting: Setting::Paper,
+            ..RunSpec::default()
+        };
+        assert!(fast.validate().unwrap_err().to_string().contains("lambda"));
     }
 
     #[test]

@@ -239,6 +239,26 @@ fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
             .to_owned(),
         ),
         ("sampler", format!("{:?}", s.sampler).to_lowercase()),
+        (
+            "period",
+            s.control_period_ms
+                .map_or_else(|| "the setting's".to_owned(), |ms| format!("{ms} ms")),
+        ),
+        (
+            "contact",
+            s.contact_stiffness_n_m
+                .map_or_else(|| "the setting's".to_owned(), |k| format!("{k:e} N/m")),
+        ),
+        (
+            "M_d, lambda",
+            format!(
+                "{}, {}",
+                s.impedance_m_d
+                    .map_or_else(|| "the setting's".to_owned(), |m| format!("{m:e} kg")),
+                s.lambda
+                    .map_or_else(|| "the setting's".to_owned(), |l| format!("{l} 1/s"))
+            ),
+        ),
         ("duration", format!("{} s", s.duration_s)),
         ("tuned", {
             let t = s.tuned();

@@ -127,6 +127,12 @@ impl ControlSetting {
         if let Some(k) = spec.contact_stiffness_n_m {
             s.contact_stiffness_n_m = k;
         }
+        if let Some(m) = spec.impedance_m_d {
+            s.impedance.m_d = nalgebra::Vector2::repeat(m);
+        }
+        if let Some(l) = spec.lambda {
+            s.lambda = l;
+        }
         s.plant_step_s /= f64::from(spec.plant_step_divisor.max(1));
         s
     }
@@ -188,6 +194,14 @@ impl ControlSetting {
                 "control_period_ms",
                 self.control_period_s * 1e3,
                 "a whole multiple of the drive's period (50 us in the scaled setting)",
+            ));
+        }
+        let inner = self.drive_period_s.unwrap_or(self.control_period_s);
+        if self.lambda * inner > 0.1 + 1e-9 {
+            return Err(invalid(
+                "lambda",
+                self.lambda,
+                "at most 0.1 / T at the sliding mode's period T (the mode is not resolved beyond)",
             ));
         }
         let stable = self

@@ -352,6 +352,14 @@ pub struct RunSpec {
     /// of the force loop at the control period).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_stiffness_n_m: Option<f64>,
+    /// Override of the setting's impedance inertia `M_d` of (61) on both axes, kg (the sweep
+    /// of `M_d` against `lambda` that explains 5.1.1's values).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impedance_m_d: Option<f64>,
+    /// Override of the setting's sliding-mode `lambda` of (64), 1/s (`lambda T` at the
+    /// setting's sliding-mode period must stay at most 0.1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
     /// The plant step is the setting's divided by this (1: the setting's own; 2 for the
     /// convergence study of `docs/performance.md`).
     #[serde(default = "one", skip_serializing_if = "is_one")]
@@ -414,6 +422,8 @@ impl Default for RunSpec {
             spiral_pitch_mm: None,
             control_period_ms: None,
             contact_stiffness_n_m: None,
+            impedance_m_d: None,
+            lambda: None,
             plant_step_divisor: 1,
         }
     }
@@ -507,6 +517,12 @@ impl RunSpec {
                 (1e2..=1e7).contains(&k),
                 "in [1e2, 1e7] N/m",
             )?;
+        }
+        if let Some(m) = self.impedance_m_d {
+            check("impedance_m_d", m, m > 0.0 && m <= 10.0, "in (0, 10] kg")?;
+        }
+        if let Some(l) = self.lambda {
+            check("lambda", l, l > 0.0 && l <= 1e6, "in (0, 1e6] 1/s")?;
         }
         check(
             "plant_step_divisor",
