@@ -21,6 +21,9 @@ pub struct Collision {
     pub start_s: f64,
     /// Its peak force, N.
     pub peak_n: f64,
+    /// Its mean force over the samples from the crossing until the force fell below the
+    /// off threshold (Fig. 19's force per collision), N.
+    pub mean_n: f64,
 }
 
 /// The collisions of a force trace `(t, |F|)`: each rise above `on_n` after the force has
@@ -32,6 +35,8 @@ pub fn collisions(
 ) -> Vec<Collision> {
     let mut out: Vec<Collision> = Vec::new();
     let mut active = false;
+    // Running sum and count of the active collision's samples.
+    let (mut sum, mut count) = (0.0, 0u64);
     for (t, f) in samples {
         if !f.is_finite() || !t.is_finite() {
             continue;
@@ -41,12 +46,17 @@ pub fn collisions(
                 active = false;
             } else if let Some(c) = out.last_mut() {
                 c.peak_n = c.peak_n.max(f);
+                sum += f;
+                count += 1;
+                c.mean_n = sum / count as f64;
             }
         } else if f > on_n {
             active = true;
+            (sum, count) = (f, 1);
             out.push(Collision {
                 start_s: t,
                 peak_n: f,
+                mean_n: f,
             });
         }
     }
@@ -277,6 +287,9 @@ mod tests {
         assert_eq!(c[0].peak_n, 5.0);
         assert!((c[1].start_s - 1.1).abs() < 1e-12);
         assert_eq!(c[1].peak_n, 3.5);
+        // The mean over each collision's samples until it fell below 1 N.
+        assert!((c[0].mean_n - (2.5 + 5.0 + 1.8 + 2.2 + 4.0) / 5.0).abs() < 1e-12);
+        assert!((c[1].mean_n - 3.25).abs() < 1e-12);
         // Touches that never exceed 2 N are noise.
         assert!(collisions([(0.0, 1.9), (0.1, 0.0), (0.2, 1.99)], 2.0, 1.0).is_empty());
         // Without hysteresis (off = on) the chatter would count twice.

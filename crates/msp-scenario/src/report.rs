@@ -611,7 +611,34 @@ fn dynamic_checks(runs: &[&RunResult], which: &str) -> Vec<Check> {
     let means: Vec<f64> = runs.iter().filter_map(|r| r.mean_contact_force_n).collect();
     let lo = means.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = means.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let per_collision: Vec<f64> = runs
+        .iter()
+        .flat_map(|r| r.collision_means_n.iter().copied())
+        .collect();
+    let (c_lo, c_hi) = (
+        per_collision.iter().copied().fold(f64::INFINITY, f64::min),
+        per_collision
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max),
+    );
     vec![
+        Check {
+            what: format!(
+                "mean force per collision ({which}; Fig. 19's measure, beside the strict peak \
+                 below; bound: at most 10 N)"
+            ),
+            paper: "5-10 N (Fig. 19)".into(),
+            ours: if per_collision.is_empty() {
+                "-".into()
+            } else {
+                format!(
+                    "{c_lo:.2} to {c_hi:.2} N over {} collisions",
+                    per_collision.len()
+                )
+            },
+            pass: (!per_collision.is_empty()).then_some(c_hi <= 10.0),
+        },
         Check {
             what: format!("mean contact force per insertion ({which}; bound: at most 10 N)"),
             paper: "5-10 N (Fig. 19)".into(),
@@ -1238,6 +1265,19 @@ fn plots(results: &[RunResult]) -> Vec<(String, String)> {
                     .map(|(a, f)| format!("{a} mm {f} Hz"))
                     .collect(),
                 groups(&|r| r.collision_peaks_n.clone()),
+                (10.0, "10 N"),
+            ),
+        ));
+        out.push((
+            "fig19c_mean_force_per_collision.svg".to_owned(),
+            bar_svg(
+                "Mean force per collision (Fig. 19's measure), per platform condition",
+                "force (N)",
+                cells
+                    .iter()
+                    .map(|(a, f)| format!("{a} mm {f} Hz"))
+                    .collect(),
+                groups(&|r| r.collision_means_n.clone()),
                 (10.0, "10 N"),
             ),
         ));

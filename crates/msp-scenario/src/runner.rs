@@ -118,6 +118,9 @@ pub struct RunResult {
     pub collisions: u32,
     /// Peak force of each collision, N.
     pub collision_peaks_n: Vec<f64>,
+    /// The mean force of each collision, N (Fig. 19's force per collision).
+    #[serde(default)]
+    pub collision_means_n: Vec<f64>,
     /// Force peaks above 2 N with 1 N prominence (several within one held contact count
     /// separately: Fig. 20's "multiple peaks").
     #[serde(default)]
@@ -296,6 +299,7 @@ fn failed(spec: &RunSpec, message: String) -> RunResult {
         mean_contact_force_n: None,
         collisions: 0,
         collision_peaks_n: Vec::new(),
+        collision_means_n: Vec::new(),
         force_peaks: 0,
         tracking_rms_mm: f64::NAN,
         tracking_max_mm: f64::NAN,
@@ -408,6 +412,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
         mean_contact_force_n: fs.mean_contact_n,
         collisions: cols.len() as u32,
         collision_peaks_n: cols.iter().map(|c| c.peak_n).collect(),
+        collision_means_n: cols.iter().map(|c| c.mean_n).collect(),
         force_peaks: force_peaks(force(), COLLISION_ON_N, PEAK_PROMINENCE_N).len() as u32,
         tracking_rms_mm: tr.rms_m * 1e3,
         tracking_max_mm: tr.max_m * 1e3,
