@@ -547,6 +547,22 @@ fn simulation(md: &mut String, runs: &[&RunResult]) {
             "mm",
         ),
         bound(
+            "jump of the target X_e at one exploration after the first (the first camera frame moves it by the initial error)",
+            "< 1 mm (Fig. 14)",
+            &scaled,
+            |r| r.max_target_jump_after_first_mm,
+            1.0,
+            "mm",
+        ),
+        bound(
+            "step of the command X_c between 0.1 ms samples (the robot's motion: Fig. 14's abrupt displacement)",
+            "< 1 mm (Fig. 14)",
+            &scaled,
+            |r| r.command_max_jump_mm,
+            1.0,
+            "mm",
+        ),
+        bound(
             "tracking of the command, |X_c - X| (ours; the inner loop)",
             "-",
             &scaled,

@@ -105,6 +105,10 @@ pub struct RunResult {
     /// Largest move of the target `X_e` at one exploration, mm (Fig. 14's jumps), the first
     /// exploration's included.
     pub max_target_jump_mm: f64,
+    /// The same after the first update (the first camera frame moves the target by the whole
+    /// initial error, by design), mm.
+    #[serde(default)]
+    pub max_target_jump_after_first_mm: f64,
     /// Largest wall-angle error of the final belief, degrees (MSP only).
     pub angle_error_deg: Option<f64>,
     /// Largest wall-depth error of the final belief, mm (MSP only).
@@ -293,6 +297,7 @@ fn failed(spec: &RunSpec, message: String) -> RunResult {
         final_target_error_mm: f64::NAN,
         final_position_error_mm: f64::NAN,
         max_target_jump_mm: 0.0,
+        max_target_jump_after_first_mm: 0.0,
         angle_error_deg: None,
         depth_error_mm: None,
         peak_force_n: f64::NAN,
@@ -389,6 +394,12 @@ pub fn run(spec: &RunSpec) -> RunResult {
         .iter()
         .map(|p| p.target_jump_mm)
         .fold(0.0, f64::max);
+    let max_target_jump_after_first_mm = obs
+        .explorations
+        .iter()
+        .skip(1)
+        .map(|p| p.target_jump_mm)
+        .fold(0.0, f64::max);
     RunResult {
         spec: spec.clone(),
         status: if finished {
@@ -406,6 +417,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
             * 1e3,
         final_position_error_mm: (truth.x_end - truth.features.target()).norm() * 1e3,
         max_target_jump_mm,
+        max_target_jump_after_first_mm,
         angle_error_deg: shape.map(|s| deg(s.0)),
         depth_error_mm: shape.map(|s| s.1 * 1e3),
         peak_force_n: peak_n,
