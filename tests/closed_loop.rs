@@ -240,27 +240,21 @@ fn a_15_mm_lateral_error_lines_up_before_the_mouth_and_inserts() {
 }
 
 #[test]
-fn a_tool_that_lands_on_the_face_never_finishes() {
+fn a_tool_that_lands_on_the_face_searches_along_it_and_inserts() {
     // Started inside the camera's occlusion distance with a 12 mm lateral error, no frame
     // corrects the belief: the tool lines up with the wrong axis and lands on the face beside
-    // the mouth. The face's axial force is classified as a seat; the strategy must never say
-    // Finish there, and the safety layer keeps the force near F_max. (Recovering from the
-    // landing, a search on the face, is not built yet: the run times out.)
-    for seed in [30, 31] {
+    // the mouth. The face's axial force is classified as a seat; the strategy recognises the
+    // landing from its depth (far short of the estimated B), never says Finish there, searches
+    // along the face at a light force until the tool drops into the mouth, and inserts.
+    for (seed, lateral) in [(30, 0.012), (31, -0.012)] {
         let run = insert(
             seed,
             Conditions {
                 standoff_m: 0.005,
-                ..Conditions::static_hole(Vector2::new(0.0, 0.012))
+                ..Conditions::static_hole(Vector2::new(0.0, lateral))
             },
         );
-        eprintln!(
-            "face landing (seed {seed}): stop {:?}, truth finished {}, peak {:.2} N",
-            run.stop, run.truth_finished, run.peak_force
-        );
-        assert!(!run.truth_finished);
-        assert_ne!(run.decided, Some(Decision::Finish), "no Finish on the face");
-        assert!(run.peak_force < 15.0, "peak {}", run.peak_force);
+        check(&format!("face landing at {lateral} m (seed {seed})"), &run);
     }
 }
 

@@ -39,6 +39,7 @@ use crate::cartesian::CartesianController;
 use crate::error::{ControlError, Result, check_config};
 use crate::motion::{HarmonicMotion, MotionConfig};
 use crate::pliability::CartesianReference;
+use crate::search::{FaceSearch, FaceSearchConfig, SearchStep};
 
 /// When an exploration happens.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -219,6 +220,9 @@ pub struct MspConfig {
     /// ([`CartesianController::jump_reference`]): the seat force reaches `F_d` in tens of
     /// milliseconds instead of rising at `K_d` times the approach speed.
     pub jump_when_seated: bool,
+    /// Recovery from a landing on the face beside the mouth ([`crate::search`]).
+    #[serde(default)]
+    pub face_search: FaceSearchConfig,
 }
 
 impl Default for MspConfig {
@@ -240,6 +244,7 @@ impl Default for MspConfig {
             finish_gate_sigmas: 3.0,
             motion: None,
             jump_when_seated: true,
+            face_search: FaceSearchConfig::default(),
         }
     }
 }
@@ -375,6 +380,10 @@ pub struct MspController<R, G, const N: usize> {
     aim: (Vector2<f64>, f64),
     /// The aim of the last correction (the retreat returns to it).
     corrected_aim: (Vector2<f64>, f64),
+    /// The search along the face, while one runs.
+    search: Option<FaceSearch>,
+    /// Searches started.
+    searches: u32,
     log: Vec<ExplorationRecord>,
     explorations: u64,
     failures: u64,
@@ -400,6 +409,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         check_config("msp.retreat_m", config.retreat_m, 0.0, false)?;
         check_config("msp.max_std_m", config.max_std_m, 0.0, true)?;
         check_config("msp.tare_s", config.tare_s, 0.0, false)?;
+        config.face_search.validate()?;
         if config.finish_gate_sigmas.is_nan() || config.finish_gate_sigmas <= 0.0 {
             return Err(ControlError::Config {
                 field: "msp.finish_gate_sigmas".into(),
@@ -469,6 +479,8 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             belief_t: 0.0,
             aim: (*prior.target(), 0.0),
             corrected_aim: (*prior.target(), 0.0),
+            search: None,
+            searches: 0,
             log,
             explorations: 0,
             failures: 0,
@@ -833,6 +845,8 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
             .last_exploration_t
             .is_none_or(|t| frame.t - t >= self.config.exploration.min_interval_s);
         if force >= self.task.f_max() && !self.retreating {
+            // An overload ends a search (the retreat takes over).
+            self.search = None;
             if let (Some(contact), true) = (frame.contact, rested) {
                 self.explore(
                     frame.t,
@@ -857,6 +871,10 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
         let rested = self
             .last_exploration_t
             .is_none_or(|t| frame.t - t >= self.config.exploration.min_interval_s);
+        if !self.retreating && self.face_search(frame)? {
+            self.apply_aim(frame.t)?;
+            return self.inner.compute(frame);
+        }
         if !self.retreating && rested {
             let fresh_vision = frame
                 .vision
@@ -955,6 +973,60 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 a.set_mouth_guard_depth(depth);
             }
         }
+    }
+
+    /// Recognises a landing on the face and runs the search along it (see [`crate::search`]);
+    /// returns whether a search is running this period (the explorations wait meanwhile).
+    fn face_search(&mut self, frame: &SensorFrame<N, 2>) -> Result<bool> {
+        let (depth, lateral) = (frame.x_end[0], frame.x_end[1]);
+        if let Some(search) = self.search.as_mut() {
+            match search.step(frame.t, depth, lateral) {
+                SearchStep::Sweep { lateral_m } => {
+                    self.aim = (Vector2::new(search.face_depth_m(), lateral_m), frame.t);
+                    return Ok(true);
+                }
+                SearchStep::Entered { lateral_m } => {
+                    // The mouth is under the tool: the belief's triangle moves there across
+                    // the axis, and the approach resumes towards its B.
+                    let shift = lateral_m - self.belief.mean()[3];
+                    let mut mean = *self.belief.mean();
+                    for i in 0..3 {
+                        mean[2 * i + 1] += shift;
+                    }
+                    self.belief = FeatureBelief::new(mean, *self.belief.covariance())?;
+                    self.aim = (Vector2::new(mean[2], mean[3]), frame.t);
+                    self.corrected_aim = self.aim;
+                }
+                SearchStep::GaveUp => self.aim = self.corrected_aim,
+            }
+            self.search = None;
+            self.inner
+                .set_desired_force(Vector2::new(-self.task.f_desired(), 0.0))?;
+            return Ok(false);
+        }
+        let c = self.config.face_search;
+        let axial = frame.contact == Some(Contact::Seat)
+            && frame.f_e.norm() >= self.config.exploration.contact_on_n;
+        if !axial || self.searches >= c.max_searches {
+            return Ok(false);
+        }
+        let m = self.belief.mean();
+        let rim = m[0].min(m[4]);
+        let std = self.belief.covariance()[(2, 2)].max(0.0).sqrt();
+        if FaceSearch::landed(&c, depth, m[2], rim, std) {
+            self.search = Some(FaceSearch::start(c, frame.t, depth, lateral)?);
+            self.searches += 1;
+            self.inner
+                .set_desired_force(Vector2::new(-c.force_n, 0.0))?;
+            self.aim = (Vector2::new(depth, lateral), frame.t);
+            return Ok(true);
+        }
+        Ok(false)
+    }
+
+    /// Searches along the face started so far.
+    pub fn face_searches(&self) -> u32 {
+        self.searches
     }
 
     /// The object's displacement at `t` by the fitted motion (zero for a static object).
