@@ -289,3 +289,77 @@ proptest! {
         }
     }
 }
+
+/// The commonality `q(A) = sum over B containing A of m(B)` of a (possibly unnormalised)
+/// mass given by its focal sets.
+fn commonality_of(focal: impl Iterator<Item = (FocalSet, f64)>, a: FocalSet) -> f64 {
+    focal.filter(|(b, _)| a.is_subset_of(*b)).map(|(_, m)| m).sum()
+}
+
+/// The mass with its frame's elements renamed by `perm` (element `i` becomes `perm[i]`).
+fn permuted(m: &MassFunction, perm: &[usize]) -> MassFunction {
+    let rename = |set: FocalSet| {
+        FocalSet::from_bits(
+            set.elements()
+                .map(|i| 1u64 << perm[i])
+                .fold(0, |acc, b| acc | b),
+        )
+    };
+    MassFunction::new(m.frame(), m.focal_sets().map(|(set, x)| (rename(set), x))).unwrap()
+}
+
+/// A mass and a permutation of its frame's elements.
+fn mass_and_permutation() -> impl Strategy<Value = (MassFunction, Vec<usize>)> {
+    (1usize..=5).prop_flat_map(|n| {
+        (
+            mass_on(n),
+            Just((0..n).collect::<Vec<usize>>()).prop_shuffle(),
+        )
+    })
+}
+
+proptest! {
+    /// The defining law of the conjunctive rule: it multiplies commonalities,
+    /// `q_{1+2}(A) = q_1(A) q_2(A)` for every non-empty `A` (the unnormalised result).
+    #[test]
+    fn prop_conjunctive_multiplies_commonalities(m in masses(2)) {
+        let c = combine::conjunctive(&m[0], &m[1]).unwrap();
+        let n = m[0].frame().size();
+        for bits in 1..(1u64 << n) {
+            let a = FocalSet::from_bits(bits);
+            let q = commonality_of(c.focal_sets(), a);
+            let expected = m[0].commonality(a) * m[1].commonality(a);
+            prop_assert!((q - expected).abs() < TOLERANCE, "A = {bits:b}: {q} vs {expected}");
+        }
+    }
+
+    /// Its dual: the disjunctive rule multiplies implicabilities (for normalised masses the
+    /// belief function), `b_{1u2}(A) = b_1(A) b_2(A)` for every `A`.
+    #[test]
+    fn prop_disjunctive_multiplies_implicabilities(m in masses(2)) {
+        let d = combine::disjunctive(&m[0], &m[1]).unwrap();
+        let n = m[0].frame().size();
+        for bits in 1..(1u64 << n) {
+            let a = FocalSet::from_bits(bits);
+            let expected = m[0].belief(a) * m[1].belief(a);
+            prop_assert!((d.belief(a) - expected).abs() < TOLERANCE, "A = {bits:b}");
+        }
+    }
+
+    /// The pignistic transform is equivariant under any renaming of the frame's elements:
+    /// renaming the mass renames its pignistic probabilities the same way. (A transform that
+    /// gave each focal set's mass to its first element only fails this.)
+    #[test]
+    fn prop_pignistic_is_equivariant_under_permutations((m, perm) in mass_and_permutation()) {
+        let p = m.pignistic();
+        let q = permuted(&m, &perm).pignistic();
+        for (i, &j) in perm.iter().enumerate() {
+            prop_assert!(
+                (p.probability(i) - q.probability(j)).abs() < TOLERANCE,
+                "element {i} -> {j}: {} vs {}",
+                p.probability(i),
+                q.probability(j)
+            );
+        }
+    }
+}
