@@ -293,7 +293,10 @@ proptest! {
 /// The commonality `q(A) = sum over B containing A of m(B)` of a (possibly unnormalised)
 /// mass given by its focal sets.
 fn commonality_of(focal: impl Iterator<Item = (FocalSet, f64)>, a: FocalSet) -> f64 {
-    focal.filter(|(b, _)| a.is_subset_of(*b)).map(|(_, m)| m).sum()
+    focal
+        .filter(|(b, _)| a.is_subset_of(*b))
+        .map(|(_, m)| m)
+        .sum()
 }
 
 /// The mass with its frame's elements renamed by `perm` (element `i` becomes `perm[i]`).
