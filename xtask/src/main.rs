@@ -1,7 +1,7 @@
 //! `cargo xtask`: the workspace's task runner, kept thin (argument parsing and process calls).
 //!
 //! ```text
-//! cargo xtask test            fmt check, clippy -D warnings, every test and doctest
+//! cargo xtask test            fmt check, clippy -D warnings, every test and doctest, cargo doc -D warnings
 //! cargo xtask props [CASES]   the property tests (names starting with `prop_`), 10000 cases each
 //! cargo xtask bench [FILTER]  the criterion benchmarks, medians to target/msp-bench.json
 //! cargo xtask scenarios       the scenario matrix, report in target/msp-report/
@@ -20,7 +20,8 @@ const USAGE: &str = "\
 usage: cargo xtask <task>
 
 tasks:
-  test            cargo fmt --check, cargo clippy --all-targets -D warnings, cargo test --workspace
+  test            cargo fmt --check, cargo clippy --all-targets -D warnings, cargo test --workspace,
+                  cargo doc --workspace --no-deps with warnings denied
   props [CASES]   property tests (test names starting with `prop_`) with PROPTEST_CASES=CASES
                   (default 10000)
   bench [FILTER]  criterion benchmarks (short timings), medians written to target/msp-bench.json
@@ -100,7 +101,12 @@ fn test() -> Result<(), String> {
     run(clippy)?;
     let mut test = cargo();
     test.args(["test", "--workspace"]);
-    run(test)
+    run(test)?;
+    // The docs cannot rot unseen: every intra-doc link resolves, every doc comment renders.
+    let mut doc = cargo();
+    doc.env("RUSTDOCFLAGS", "-D warnings")
+        .args(["doc", "--workspace", "--no-deps"]);
+    run(doc)
 }
 
 fn props(cases: Option<&str>) -> Result<(), String> {

@@ -83,6 +83,19 @@ impl<const D: usize> CartesianReference<D> {
             xdd: SVector::zeros(),
         }
     }
+
+    /// Checks that position, velocity and acceleration are finite.
+    ///
+    /// # Errors
+    /// [`ControlError::Types`](crate::ControlError::Types) naming `field` and the first entry
+    /// that is not.
+    pub fn check_finite(&self, field: &str) -> Result<()> {
+        msp_types::error::check_all_finite(
+            field,
+            self.x.iter().chain(self.xd.iter()).chain(self.xdd.iter()),
+        )?;
+        Ok(())
+    }
 }
 
 /// Smooths a piecewise-constant target into a twice-differentiable reference:
@@ -131,14 +144,7 @@ impl<const D: usize> ReferenceFilter<D> {
     /// # Errors
     /// When `motion` is not finite; the old motion is kept.
     pub fn set_motion(&mut self, motion: &CartesianReference<D>) -> Result<()> {
-        msp_types::error::check_all_finite(
-            "reference.motion",
-            motion
-                .x
-                .iter()
-                .chain(motion.xd.iter())
-                .chain(motion.xdd.iter()),
-        )?;
+        motion.check_finite("reference.motion")?;
         self.motion = *motion;
         Ok(())
     }
@@ -168,14 +174,7 @@ impl<const D: usize> ReferenceFilter<D> {
     /// # Errors
     /// When `delta` is not finite; nothing changes.
     pub fn shift_frame(&mut self, delta: &CartesianReference<D>) -> Result<()> {
-        msp_types::error::check_all_finite(
-            "reference.shift",
-            delta
-                .x
-                .iter()
-                .chain(delta.xd.iter())
-                .chain(delta.xdd.iter()),
-        )?;
+        delta.check_finite("reference.shift")?;
         self.smooth.x -= delta.x;
         self.smooth.xd -= delta.xd;
         self.motion.x += delta.x;
