@@ -278,7 +278,19 @@ fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
         ),
         (
             "F/T",
-            format!("{} N noise, {} N bias", s.ft_noise_n, s.ft_bias_n),
+            format!(
+                "{} N noise, {} N bias{}",
+                s.ft_noise_n,
+                s.ft_bias_n,
+                match (s.ft_rate_hz, s.ft_latency_ms) {
+                    (None, None) => String::new(),
+                    (r, l) => format!(
+                        ", {} Hz, {} ms",
+                        r.map_or_else(|| "setting's".to_owned(), |r| r.to_string()),
+                        l.map_or_else(|| "setting's".to_owned(), |l| l.to_string())
+                    ),
+                }
+            ),
         ),
     ]
 }

@@ -127,6 +127,12 @@ impl ControlSetting {
         if let Some(k) = spec.contact_stiffness_n_m {
             s.contact_stiffness_n_m = k;
         }
+        if let Some(r) = spec.ft_rate_hz {
+            s.ft_rate_hz = Some(r);
+        }
+        if let Some(l) = spec.ft_latency_ms {
+            s.ft_latency_s = l * 1e-3;
+        }
         if let Some(m) = spec.impedance_m_d {
             s.impedance.m_d = nalgebra::Vector2::repeat(m);
         }

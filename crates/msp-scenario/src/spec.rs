@@ -352,6 +352,12 @@ pub struct RunSpec {
     /// of the force loop at the control period).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_stiffness_n_m: Option<f64>,
+    /// Override of the F/T sensor's rate, Hz (the setting's otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ft_rate_hz: Option<f64>,
+    /// Override of the F/T sensor's latency, ms (the setting's otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ft_latency_ms: Option<f64>,
     /// Override of the setting's impedance inertia `M_d` of (61) on both axes, kg (the sweep
     /// of `M_d` against `lambda` that explains 5.1.1's values).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -422,6 +428,8 @@ impl Default for RunSpec {
             spiral_pitch_mm: None,
             control_period_ms: None,
             contact_stiffness_n_m: None,
+            ft_rate_hz: None,
+            ft_latency_ms: None,
             impedance_m_d: None,
             lambda: None,
             plant_step_divisor: 1,
@@ -516,6 +524,17 @@ impl RunSpec {
                 k,
                 (1e2..=1e7).contains(&k),
                 "in [1e2, 1e7] N/m",
+            )?;
+        }
+        if let Some(r) = self.ft_rate_hz {
+            check("ft_rate_hz", r, r > 0.0 && r <= 1e5, "in (0, 1e5] Hz")?;
+        }
+        if let Some(l) = self.ft_latency_ms {
+            check(
+                "ft_latency_ms",
+                l,
+                (0.0..=100.0).contains(&l),
+                "in [0, 100] ms",
             )?;
         }
         if let Some(m) = self.impedance_m_d {
