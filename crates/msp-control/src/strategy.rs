@@ -223,6 +223,9 @@ pub struct MspConfig {
     /// Recovery from a landing on the face beside the mouth ([`crate::search`]).
     #[serde(default)]
     pub face_search: FaceSearchConfig,
+    /// After Finish the tool is released (no desired force) and retracted this far back along
+    /// the insertion axis, m.
+    pub retract_m: f64,
 }
 
 impl Default for MspConfig {
@@ -245,6 +248,7 @@ impl Default for MspConfig {
             motion: None,
             jump_when_seated: true,
             face_search: FaceSearchConfig::default(),
+            retract_m: 0.02,
         }
     }
 }
@@ -384,6 +388,8 @@ pub struct MspController<R, G, const N: usize> {
     search: Option<FaceSearch>,
     /// Searches started.
     searches: u32,
+    /// The tool was released after Finish.
+    released: bool,
     log: Vec<ExplorationRecord>,
     explorations: u64,
     failures: u64,
@@ -410,6 +416,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         check_config("msp.max_std_m", config.max_std_m, 0.0, true)?;
         check_config("msp.tare_s", config.tare_s, 0.0, false)?;
         config.face_search.validate()?;
+        check_config("msp.retract_m", config.retract_m, 0.0, false)?;
         if config.finish_gate_sigmas.is_nan() || config.finish_gate_sigmas <= 0.0 {
             return Err(ControlError::Config {
                 field: "msp.finish_gate_sigmas".into(),
@@ -481,6 +488,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             corrected_aim: (*prior.target(), 0.0),
             search: None,
             searches: 0,
+            released: false,
             log,
             explorations: 0,
             failures: 0,
@@ -821,6 +829,14 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
         let frame = &tared;
         self.observe_motion(frame)?;
         if self.decision == Some(Decision::Finish) {
+            if !self.released {
+                // Finished: from the next period on, release the tool (no desired force) and
+                // retract it along the axis, as a cell does before the next part.
+                self.released = true;
+                self.inner.set_desired_force(Vector2::zeros())?;
+                let back = frame.x_end - Vector2::new(self.config.retract_m, 0.0);
+                self.aim = (back, frame.t);
+            }
             self.apply_aim(frame.t)?;
             return self.inner.compute(frame);
         }

@@ -207,6 +207,16 @@ fn only_a_settled_seat_at_the_target_decides_finish() {
         .map(|r| r.decision.decision())
         .collect();
     assert!(touches_before.iter().all(|d| *d == Decision::Unfinish));
+    // Finished: the next period releases the tool and retracts it 20 mm along the axis.
+    let at_finish = *c.inner().target();
+    c.step(&frame(t, b, seat)).unwrap();
+    let back = *c.inner().target();
+    assert!(
+        (back - (b - Vector2::new(0.02, 0.0))).norm() < 1e-12,
+        "{back:?}"
+    );
+    assert!((at_finish - back).norm() > 0.019);
+    assert_eq!(c.decision(), Some(Decision::Finish), "the decision stands");
 }
 
 #[test]

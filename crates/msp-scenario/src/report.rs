@@ -574,6 +574,26 @@ fn simulation(md: &mut String, runs: &[&RunResult]) {
             1.0,
             "mm",
         ),
+        Check {
+            what: "released and retracted after Finish (out of contact 0.3 s later)".into(),
+            paper: "-".into(),
+            ours: {
+                let done: Vec<_> = scaled.iter().filter_map(|r| r.released).collect();
+                let out = done.iter().filter(|r| **r).count();
+                let worst = scaled
+                    .iter()
+                    .filter_map(|r| r.release_peak_force_n)
+                    .fold(0.0, f64::max);
+                format!(
+                    "{out}/{} released; largest force while releasing {worst:.2} N",
+                    done.len()
+                )
+            },
+            pass: {
+                let done: Vec<_> = scaled.iter().filter_map(|r| r.released).collect();
+                (!done.is_empty()).then(|| done.iter().all(|r| *r))
+            },
+        },
         bound(
             "tracking of the command, |X_c - X| (ours; the inner loop)",
             "-",

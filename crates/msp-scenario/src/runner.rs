@@ -9,8 +9,8 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use msp_control::{ExplorationRecord, Trigger};
-use msp_plant::{Arm4, SimulateOptions, StopReason, World, simulate_observed};
-use msp_types::{Decision, FeatureVector, HoleFeatures};
+use msp_plant::{Arm4, SimulateOptions, StopReason, World, simulate, simulate_observed};
+use msp_types::{Controller, Decision, FeatureVector, HoleFeatures};
 
 use crate::build::{AnyController, build};
 use crate::metrics::{
@@ -125,6 +125,14 @@ pub struct RunResult {
     /// The mean force of each collision, N (Fig. 19's force per collision).
     #[serde(default)]
     pub collision_means_n: Vec<f64>,
+    /// After a Finish: the largest contact force while the tool was released and retracted
+    /// (the [`RELEASE_S`] after the decision), N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub release_peak_force_n: Option<f64>,
+    /// After a Finish: whether the tool was out of contact (below [`RELEASED_BELOW_N`]) at the
+    /// end of the release.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub released: Option<bool>,
     /// Force peaks above 2 N with 1 N prominence (several within one held contact count
     /// separately: Fig. 20's "multiple peaks").
     #[serde(default)]
@@ -305,6 +313,8 @@ fn failed(spec: &RunSpec, message: String) -> RunResult {
         collisions: 0,
         collision_peaks_n: Vec::new(),
         collision_means_n: Vec::new(),
+        release_peak_force_n: None,
+        released: None,
         force_peaks: 0,
         tracking_rms_mm: f64::NAN,
         tracking_max_mm: f64::NAN,
@@ -314,6 +324,30 @@ fn failed(spec: &RunSpec, message: String) -> RunResult {
         retreats: 0,
         sim_time_s: 0.0,
         trace: None,
+    }
+}
+
+/// How long a finished run is simulated on while the tool is released and retracted, s.
+pub const RELEASE_S: f64 = 0.3;
+/// A contact force below this at the end of the release counts as released, N.
+pub const RELEASED_BELOW_N: f64 = 0.5;
+
+/// A finished controller during its release: it keeps stepping (its own release and retract)
+/// and reports no decision, so the loop runs the release's whole duration.
+struct Releasing<'a, C>(&'a mut C);
+
+impl<C: Controller<4, 2>> Controller<4, 2> for Releasing<'_, C> {
+    type Error = C::Error;
+
+    fn step(
+        &mut self,
+        frame: &msp_types::SensorFrame<4, 2>,
+    ) -> core::result::Result<msp_types::Command<4, 2>, Self::Error> {
+        self.0.step(frame)
+    }
+
+    fn period_s(&self) -> f64 {
+        self.0.period_s()
     }
 }
 
@@ -354,7 +388,28 @@ pub fn run(spec: &RunSpec) -> RunResult {
         record.truth.finished,
     );
     let finished = record.stop == StopReason::Finished;
-    let truth = &record.truth;
+    let truth = record.truth;
+    let truth = &truth;
+    // The controller's target at the end of the task (before the release moves it back).
+    let final_target = controller.outer().cartesian().moving_target();
+    // After Finish the controller releases and retracts the tool: simulated for a further
+    // RELEASE_S, judged by the contact force then.
+    let release = if finished {
+        let mut releasing = Releasing(&mut controller);
+        let release_options = SimulateOptions {
+            trace_every_steps: every,
+            trace_capacity: (RELEASE_S / TRACE_PERIOD_S) as usize + 2,
+        };
+        match simulate(&mut world, &mut releasing, RELEASE_S, &release_options) {
+            Ok(r) => Some((
+                r.trace.iter().map(|s| s.force.norm()).fold(0.0, f64::max),
+                r.truth.contact_force.norm(),
+            )),
+            Err(e) => return failed(spec, format!("release: {e}")),
+        }
+    } else {
+        None
+    };
     let false_finish = finished && !truth.finished;
     // The observer ran once per trace sample, so `command[i]` belongs to `trace[i]`.
     let force = || record.trace.iter().map(|s| s.force.norm());
@@ -411,10 +466,7 @@ pub fn run(spec: &RunSpec) -> RunResult {
         false_finish,
         time_to_finish_s: finished.then_some(truth.t),
         seated_at_s,
-        final_target_error_mm: (controller.outer().cartesian().moving_target()
-            - truth.features.target())
-        .norm()
-            * 1e3,
+        final_target_error_mm: (final_target - truth.features.target()).norm() * 1e3,
         final_position_error_mm: (truth.x_end - truth.features.target()).norm() * 1e3,
         max_target_jump_mm,
         max_target_jump_after_first_mm,
@@ -432,6 +484,8 @@ pub fn run(spec: &RunSpec) -> RunResult {
         confusion: obs.confusion,
         explorations: obs.explorations,
         retreats: controller.outer().retreats(),
+        release_peak_force_n: release.map(|r| r.0),
+        released: release.map(|r| r.1 < RELEASED_BELOW_N),
         sim_time_s: truth.t,
         trace: obs.trace,
     }
