@@ -61,6 +61,10 @@ pub fn scenarios(args: &[String], root: &Path) -> Result<(), String> {
     let mut i = 0;
     while i < args.len() {
         match args[i].as_str() {
+            "-h" | "--help" => {
+                print!("usage: cargo xtask scenarios [OPTIONS]\n\n{USAGE}");
+                return Ok(());
+            }
             "--quick" => quick = true,
             "--config" => file = Some(value(args, &mut i, "--config")?.to_owned()),
             "--filter" => selection.filter = Some(value(args, &mut i, "--filter")?.to_owned()),
@@ -97,6 +101,9 @@ pub fn scenarios(args: &[String], root: &Path) -> Result<(), String> {
             other => return Err(format!("unknown option `{other}`\n\n{USAGE}")),
         }
         i += 1;
+    }
+    if quick && file.is_some() {
+        return Err("--quick and --config name two matrices: give one".into());
     }
     // Shards of one job array must not overwrite each other's report.
     let out = out.unwrap_or_else(|| match selection.shard {
@@ -153,6 +160,10 @@ fn read_runs(p: &Path) -> Result<Vec<msp_scenario::RunResult>, String> {
 }
 
 pub fn convergence(args: &[String]) -> Result<(), String> {
+    if args.iter().any(|a| a == "-h" || a == "--help") {
+        print!("usage: cargo xtask convergence COARSE FINE\n\n{USAGE}");
+        return Ok(());
+    }
     let [coarse, fine] = args else {
         return Err(format!(
             "convergence needs two report directories\n\n{USAGE}"
@@ -182,6 +193,10 @@ pub fn merge(args: &[String], root: &Path) -> Result<(), String> {
     while i < args.len() {
         match args[i].as_str() {
             "--out" => out = PathBuf::from(value(args, &mut i, "--out")?),
+            "-h" | "--help" => {
+                print!("usage: cargo xtask merge --out DIR RUNS...\n\n{USAGE}");
+                return Ok(());
+            }
             other if other.starts_with("--") => {
                 return Err(format!("unknown option `{other}`\n\n{USAGE}"));
             }
