@@ -1,5 +1,6 @@
 //! The control loop allocates nothing per step: the Cartesian controller and the whole MSP
-//! strategy (explorations included) after warm-up, counted by a global allocator.
+//! strategy (explorations included) after warm-up, counted by a global allocator on the
+//! measuring thread only (the test harness's own threads may allocate meanwhile).
 
 #![allow(unsafe_code, clippy::unwrap_used, clippy::expect_used)]
 
@@ -22,10 +23,23 @@ use rand_chacha::ChaCha8Rng;
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Whether this thread's allocations are counted (const-initialised: reading it never
+    /// allocates, so the allocator may).
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Counts this thread's allocations from now on.
+fn count_this_thread() {
+    COUNTED.with(|c| c.set(true));
+}
+
 // SAFETY: forwards to the system allocator and only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        if COUNTED.try_with(std::cell::Cell::get).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -77,6 +91,7 @@ fn the_msp_loop_allocates_nothing_per_step_after_warm_up() {
     };
     run(&mut c, 0, 200);
     let before_explorations = c.explorations();
+    count_this_thread();
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     run(&mut c, 200, 2000);
     let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
@@ -86,4 +101,9 @@ fn the_msp_loop_allocates_nothing_per_step_after_warm_up() {
         allocations, 0,
         "{allocations} allocations over 1800 steps and {explored} explorations"
     );
+    // The negative control: the counter sees this thread's allocations.
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let v = std::hint::black_box(vec![0u8; 64]);
+    drop(v);
+    assert!(ALLOCATIONS.load(Ordering::Relaxed) > before);
 }
