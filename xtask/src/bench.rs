@@ -73,6 +73,12 @@ pub(crate) struct Entry {
 pub(crate) fn bench(args: &[String]) -> Result<(), String> {
     let filter = match args {
         [] => None,
+        [h] if h == "-h" || h == "--help" => {
+            println!(
+                "usage: cargo xtask bench [FILTER]  (FILTER: a benchmark id's part, or `matrix`)"
+            );
+            return Ok(());
+        }
         [f] if !f.starts_with('-') => Some(f.as_str()),
         [f] => {
             return Err(format!(

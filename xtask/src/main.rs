@@ -30,8 +30,29 @@ tasks:
 fn main() -> ExitCode {
     let args: Vec<String> = env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
-        Some("test") => test(),
-        Some("props") => props(args.get(1).map(String::as_str)),
+        Some("test") => match &args[1..] {
+            [] => test(),
+            [h] if h == "-h" || h == "--help" => {
+                print!("{USAGE}");
+                Ok(())
+            }
+            extra => Err(format!(
+                "test takes no arguments, got `{}`\n\n{USAGE}",
+                extra.join(" ")
+            )),
+        },
+        Some("props") => match &args[1..] {
+            [] => props(None),
+            [h] if h == "-h" || h == "--help" => {
+                print!("{USAGE}");
+                Ok(())
+            }
+            [cases] => props(Some(cases)),
+            extra => Err(format!(
+                "props takes at most one argument (CASES), got `{}`\n\n{USAGE}",
+                extra.join(" ")
+            )),
+        },
         Some("bench") => bench::bench(&args[1..]),
         Some("scenarios") => scenarios::scenarios(&args[1..], &root()),
         Some("merge") => scenarios::merge(&args[1..], &root()),
