@@ -361,6 +361,34 @@ mod tests {
     }
 
     #[test]
+    fn the_flange_agrees_with_pinocchio_on_the_urdf() {
+        // An independent kinematic model: pinocchio 4.1 on the UR3 URDF of
+        // example-robot-data (ROS-Industrial's ur_description), tool0 in base_link turned by
+        // Rz(pi) into the controller's base frame (`tools/ur3_fk_check.py` prints these).
+        let k = UrKinematics::ur3_cb3();
+        let cases = [
+            ([0.0, 0.0, 0.0, 0.0, 0.0, 0.0], [-0.4569, -0.19425, 0.06655]),
+            (
+                [0.3, -1.1, 1.4, -0.9, 1.2, 0.4],
+                [-0.364464191, -0.26140908, 0.278682014],
+            ),
+            (
+                [-2.0, -0.5, 2.1, 0.7, -1.3, 2.9],
+                [-0.04029538, 0.234575059, 0.171267257],
+            ),
+            (
+                [1.57, -1.57, 1.57, -1.57, -1.57, 0.0],
+                [0.112177298, -0.298818203, 0.313582008],
+            ),
+        ];
+        for (q, p) in cases {
+            let f = k.flange(&Joints::from_row_slice(&q)).translation.vector;
+            let e = Vector3::from_row_slice(&p);
+            assert!((f - e).norm() < 1e-8, "{q:?}: {f} vs {e}");
+        }
+    }
+
+    #[test]
     fn the_jacobian_matches_finite_differences() {
         let k = UrKinematics::ur3e();
         let tool = Isometry3::translation(0.0, 0.0, 0.1);
