@@ -26,7 +26,7 @@ use msp::control::{
 use msp::estimate::Integration;
 use msp::plant::{SimulateOptions, StopReason, WorldConfig, planar_world_at, simulate};
 use msp::types::{Controller, Decision, FeatureBelief, TaskSpec, feature_covariance};
-use nalgebra::{Matrix4, Vector2, Vector4};
+use nalgebra::Vector2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -105,7 +105,7 @@ fn insert(seed: u64, c: Conditions) -> Run {
         .with_max_speed(0.03)
         .unwrap();
     // M-bar of (69); the controller never sees the plant's M(q).
-    let m_bar = Matrix4::from_diagonal(&Vector4::new(0.005, 0.0015, 0.0015, 0.01));
+    let m_bar = msp::control::m_bar_69();
     let sliding = SlidingMode::new(
         SlidingModeGains::paper().with_lambda(2000.0),
         m_bar,

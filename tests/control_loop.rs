@@ -10,10 +10,10 @@ use msp::control::{
 };
 use msp::plant::{WorldConfig, planar_world};
 use msp::types::{Dynamics, Robot};
-use nalgebra::{Matrix4, Vector2, Vector4};
+use nalgebra::{Matrix4, Vector2};
 
 fn m_bar() -> Matrix4<f64> {
-    Matrix4::from_diagonal(&Vector4::new(0.005, 0.0015, 0.0015, 0.01))
+    msp::control::m_bar_69()
 }
 
 /// Tracks a 5 mm circle at 1 Hz in free space, 20 mm in front of the hole, for 2 s at plant

@@ -19,7 +19,7 @@ use msp_correct::{Corrector, CorrectorConfig, Observation};
 use msp_estimate::{Estimator, EstimatorConfig, Measurement};
 use msp_evidence::decision::{Decider, DecisionConfig, ForceReading};
 use msp_types::{FeatureBelief, HoleFeatures, Robot, SensorFrame, WallClassifier};
-use nalgebra::{Matrix2x4, Matrix4, Vector2, Vector4, Vector6};
+use nalgebra::{Matrix2x4, Vector2, Vector4, Vector6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -86,7 +86,7 @@ fn control_step(c: &mut Criterion) {
     let q = Vector4::new(-0.96, 2.24, -1.28, 0.0);
     let x0 = robot.end_position(&q);
     let model = PliabilityModel::new(ImpedanceParams::experiment(), 40.0, 2e-6, x0).unwrap();
-    let m_bar = Matrix4::from_diagonal(&Vector4::new(0.005, 0.0015, 0.0015, 0.01));
+    let m_bar = msp_control::m_bar_69();
     let sliding =
         SlidingMode::new(SlidingModeGains::paper().with_lambda(2000.0), m_bar, q).unwrap();
     let mut controller = CartesianController::new(

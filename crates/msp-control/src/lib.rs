@@ -45,7 +45,7 @@ pub use motion::{HarmonicMotion, MotionConfig};
 pub use pliability::{CartesianReference, ImpedanceParams, PliabilityModel, ReferenceFilter};
 pub use search::{FaceSearch, FaceSearchConfig, SearchStep};
 pub use second_order::SecondOrder;
-pub use sliding::{ContactCompensation, SlidingMode, SlidingModeGains, SlidingState};
+pub use sliding::{ContactCompensation, SlidingMode, SlidingModeGains, SlidingState, m_bar_69};
 pub use spiral::{SpiralParams, SpiralPhase, SpiralSearch};
 pub use stability::ForceLoop;
 pub use strategy::{

@@ -111,6 +111,13 @@ impl<const D: usize> SlidingModeGains<D> {
     }
 }
 
+/// The nominal inertia `M-bar` of (69) for the paper's 4-DOF arm,
+/// `diag(0.005, 0.0015, 0.0015, 0.01)` kg m^2 (the controller's model; it never sees the
+/// plant's `M(q)`).
+pub fn m_bar_69() -> nalgebra::Matrix4<f64> {
+    nalgebra::Matrix4::from_diagonal(&nalgebra::Vector4::new(0.005, 0.0015, 0.0015, 0.01))
+}
+
 /// The sliding variables of one step, for traces and tests.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SlidingState<const D: usize> {

@@ -1,21 +1,21 @@
 //! Spiral search with force-threshold hole detection: the industrial standard for insertion
 //! under position uncertainty, the third baseline (the paper does not show it).
 //!
-//! In the planar cross-section the spiral `r = pitch theta / (2 pi)` is seen through its
+//! In the planar cross-section the spiral `r = pitch_m theta / (2 pi)` is seen through its
 //! lateral projection `r sin(theta)`, a sweep of growing amplitude. The phases:
-//! 1. **Approach**: the target advances along the insertion axis at `approach_speed` (or, when
+//! 1. **Approach**: the target advances along the insertion axis at `approach_speed_m_s` (or, when
 //!    the inner controller has a [`crate::approach::GuardedApproach`], at the speed limit it
 //!    sets), on the lateral line of the initial target (the estimate of the hole it is given),
 //!    until the measured force exceeds `contact_force_n` (the surface is found at the end's
 //!    depth).
 //! 2. **Search**: the target sweeps laterally about the contact point while pushing with the
-//!    desired force, until the end has advanced `hole_drop` past the surface depth (the hole is
-//!    found), or the radius exceeds `max_radius` (the search restarts from the centre).
+//!    desired force, until the end has advanced `hole_drop_m` past the surface depth (the hole is
+//!    found), or the radius exceeds `max_radius_m` (the search restarts from the centre).
 //! 3. **Insert**: force control along the axis: the target follows the end's depth at the
 //!    found lateral position, so the compliance pushes with the desired force (it advances in
 //!    free space, and settles at the desired force against the bottom). The task counts as
 //!    finished once the axial push-back lies in `(F_preload, F_max)` with the end
-//!    still (`|x_end'| < still_speed`) for `dwell_s`.
+//!    still (`|x_end'| < still_speed_m_s`) for `dwell_s`.
 
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -30,19 +30,19 @@ use crate::error::{ControlError, Result, check_config};
 #[serde(deny_unknown_fields, default)]
 pub struct SpiralParams {
     /// Speed of the target along the insertion axis while approaching, m/s.
-    pub approach_speed: f64,
+    pub approach_speed_m_s: f64,
     /// Force magnitude that marks the surface contact, N.
     pub contact_force_n: f64,
     /// Radial growth of the spiral per revolution, m.
-    pub pitch: f64,
+    pub pitch_m: f64,
     /// Angular speed of the spiral, rad/s.
-    pub angular_speed: f64,
+    pub angular_speed_rad_s: f64,
     /// Largest radius before the search restarts, m.
-    pub max_radius: f64,
+    pub max_radius_m: f64,
     /// Advance past the surface depth that means the hole is found, m.
-    pub hole_drop: f64,
+    pub hole_drop_m: f64,
     /// End speed below which the tool counts as still, m/s.
-    pub still_speed: f64,
+    pub still_speed_m_s: f64,
     /// How long the seated condition must hold, s.
     pub dwell_s: f64,
 }
@@ -52,13 +52,13 @@ impl Default for SpiralParams {
     /// (12.6 rad/s), 15 mm maximum radius, 2 mm drop, 2 mm/s still, 50 ms dwell.
     fn default() -> Self {
         Self {
-            approach_speed: 0.02,
+            approach_speed_m_s: 0.02,
             contact_force_n: 2.0,
-            pitch: 1e-3,
-            angular_speed: 4.0 * core::f64::consts::PI,
-            max_radius: 0.015,
-            hole_drop: 2e-3,
-            still_speed: 2e-3,
+            pitch_m: 1e-3,
+            angular_speed_rad_s: 4.0 * core::f64::consts::PI,
+            max_radius_m: 0.015,
+            hole_drop_m: 2e-3,
+            still_speed_m_s: 2e-3,
             dwell_s: 0.05,
         }
     }
@@ -71,13 +71,13 @@ impl SpiralParams {
     /// [`ControlError::Config`] naming the parameter.
     pub fn validate(&self) -> Result<()> {
         for (field, v) in [
-            ("spiral.approach_speed", self.approach_speed),
+            ("spiral.approach_speed_m_s", self.approach_speed_m_s),
             ("spiral.contact_force_n", self.contact_force_n),
-            ("spiral.pitch", self.pitch),
-            ("spiral.angular_speed", self.angular_speed),
-            ("spiral.max_radius", self.max_radius),
-            ("spiral.hole_drop", self.hole_drop),
-            ("spiral.still_speed", self.still_speed),
+            ("spiral.pitch_m", self.pitch_m),
+            ("spiral.angular_speed_rad_s", self.angular_speed_rad_s),
+            ("spiral.max_radius_m", self.max_radius_m),
+            ("spiral.hole_drop_m", self.hole_drop_m),
+            ("spiral.still_speed_m_s", self.still_speed_m_s),
             ("spiral.dwell_s", self.dwell_s),
         ] {
             check_config(field, v, 0.0, true)?;
@@ -176,11 +176,11 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
                 }
                 // With a guarded approach on `inner`, the approach target advances at the speed
                 // limit that approach last set (one guard, in one place); without, at
-                // `approach_speed`.
+                // `approach_speed_m_s`.
                 let (depth, t) = *self.carrot.get_or_insert((x_start[0], t_start));
                 let speed = match self.inner.approach() {
                     Some(_) => self.inner.reference().max_speed(),
-                    None => p.approach_speed,
+                    None => p.approach_speed_m_s,
                 };
                 let depth = depth + speed * (frame.t - t).max(0.0);
                 self.carrot = Some((depth, frame.t));
@@ -191,16 +191,16 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
                 centre,
                 t0,
             } => {
-                if frame.x_end[0] >= surface_depth + p.hole_drop {
+                if frame.x_end[0] >= surface_depth + p.hole_drop_m {
                     self.phase = SpiralPhase::Insert {
                         seated_since: None,
                         lateral: frame.x_end[1],
                     };
                     return frame.x_end;
                 }
-                let theta = p.angular_speed * (frame.t - t0);
-                let radius = p.pitch * theta / core::f64::consts::TAU;
-                if radius > p.max_radius {
+                let theta = p.angular_speed_rad_s * (frame.t - t0);
+                let radius = p.pitch_m * theta / core::f64::consts::TAU;
+                if radius > p.max_radius_m {
                     self.phase = SpiralPhase::Search {
                         surface_depth,
                         centre,
@@ -209,7 +209,7 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
                 }
                 SVector::<f64, 2>::new(
                     surface_depth,
-                    centre + radius.min(p.max_radius) * theta.sin(),
+                    centre + radius.min(p.max_radius_m) * theta.sin(),
                 )
             }
             SpiralPhase::Insert {
@@ -218,7 +218,7 @@ impl<R: Robot<N, 2>, const N: usize> SpiralSearch<R, N> {
             } => {
                 let axial = -frame.f_e[0];
                 let seated =
-                    self.task.force_satisfied(axial) && frame.xd_end.norm() < p.still_speed;
+                    self.task.force_satisfied(axial) && frame.xd_end.norm() < p.still_speed_m_s;
                 self.phase = match (seated, seated_since) {
                     (false, _) => SpiralPhase::Insert {
                         seated_since: None,
@@ -331,7 +331,7 @@ mod tests {
     #[test]
     fn rejects_bad_params() {
         let p = SpiralParams {
-            pitch: 0.0,
+            pitch_m: 0.0,
             ..Default::default()
         };
         assert!(p.validate().is_err());

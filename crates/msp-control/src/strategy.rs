@@ -77,7 +77,7 @@ pub struct ExplorationConfig {
     /// point before another is taken, m.
     pub min_move_m: f64,
     /// End speed below which the tool counts as at rest, m/s.
-    pub still_speed: f64,
+    pub still_speed_m_s: f64,
     /// How long the end must rest in free space before a stall exploration, s.
     pub stall_s: f64,
     /// Shortest time between two explorations, s (a chattering contact is one exploration,
@@ -104,7 +104,7 @@ impl Default for ExplorationConfig {
             settle_s: 0.05,
             touch_delay_s: 0.005,
             min_move_m: 5e-4,
-            still_speed: 2e-3,
+            still_speed_m_s: 2e-3,
             stall_s: 0.2,
             min_interval_s: 0.02,
         }
@@ -154,7 +154,12 @@ impl ExplorationConfig {
         check_config("exploration.settle_s", self.settle_s, 0.0, false)?;
         check_config("exploration.touch_delay_s", self.touch_delay_s, 0.0, false)?;
         check_config("exploration.min_move_m", self.min_move_m, 0.0, false)?;
-        check_config("exploration.still_speed", self.still_speed, 0.0, true)?;
+        check_config(
+            "exploration.still_speed_m_s",
+            self.still_speed_m_s,
+            0.0,
+            true,
+        )?;
         check_config("exploration.stall_s", self.stall_s, 0.0, true)?;
         check_config(
             "exploration.min_interval_s",
@@ -556,7 +561,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                     };
                     return None;
                 }
-                if (frame.xd_end - object_velocity).norm() < c.still_speed {
+                if (frame.xd_end - object_velocity).norm() < c.still_speed_m_s {
                     let since = *still_since.get_or_insert(frame.t);
                     if frame.t - since >= c.stall_s {
                         *still_since = None;
@@ -639,7 +644,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         } = &mut self.episode
         {
             // At rest relative to the object (a tool seated in a moving hole moves with it).
-            let moving = (frame.xd_end - object_velocity).norm() >= c.still_speed;
+            let moving = (frame.xd_end - object_velocity).norm() >= c.still_speed_m_s;
             let tolerance = c
                 .settle_tolerance_n
                 .max(c.settle_relative * reference_axial_n.abs());

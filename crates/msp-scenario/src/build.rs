@@ -423,8 +423,8 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, RunController)> {
                 .map_err(|e| fail("controller", &e))?
                 .with_approach(guarded);
             let params = SpiralParams {
-                pitch: tuned.spiral_pitch_mm * 1e-3,
-                approach_speed: max_speed,
+                pitch_m: tuned.spiral_pitch_mm * 1e-3,
+                approach_speed_m_s: max_speed,
                 ..SpiralParams::default()
             };
             let c = SpiralSearch::new(inner, params, task).map_err(|e| fail("spiral", &e))?;

@@ -38,7 +38,7 @@
 //!   controller at 2 us (`lambda T = 0.1`) on a 1 us plant step, the inner loop of (63)-(68)
 //!   as printed.
 
-use nalgebra::{Matrix4, Vector4};
+use nalgebra::Matrix4;
 
 use msp_control::{ForceLoop, ImpedanceParams, drive::INTERPOLATION_DELAY_PERIODS};
 
@@ -81,7 +81,7 @@ pub struct ControlSetting {
 impl ControlSetting {
     /// The numbers of `setting`.
     pub fn of(setting: Setting) -> Self {
-        let m_bar = Matrix4::from_diagonal(&Vector4::new(0.005, 0.0015, 0.0015, 0.01));
+        let m_bar = msp_control::m_bar_69();
         match setting {
             Setting::Scaled => Self {
                 impedance: ImpedanceParams::experiment(),
