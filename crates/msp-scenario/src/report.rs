@@ -1432,4 +1432,85 @@ mod tests {
         assert_eq!(pct(5, 10), "5/10 (50 %, CI 24-76 %)");
         assert_eq!(pct(0, 0), "-");
     }
+
+    /// A finished run of `method` with the knob at `value`, a success or not, seated or not,
+    /// its peak force.
+    fn tuning_run(method: Method, value: f64, success: bool, seated: bool, peak: f64) -> RunResult {
+        let spec = RunSpec {
+            method,
+            study: Study::Tuning,
+            approach_speed_mm_s: Some(value),
+            ..RunSpec::default()
+        };
+        let mut r = crate::runner::failed_for_tests(&spec);
+        r.status = crate::runner::RunStatus::Finished;
+        r.success = success;
+        r.seated_at_s = seated.then_some(1.0);
+        r.peak_force_n = peak;
+        r
+    }
+
+    #[test]
+    fn the_tuning_rule_ranks_success_then_seated_then_the_lower_peak() {
+        let m = Method::MspImpedance;
+        let runs = [
+            // 20: one success of two; 30: two of two but high peaks; 45: two of two, low peaks.
+            tuning_run(m, 20.0, true, true, 6.0),
+            tuning_run(m, 20.0, false, true, 6.0),
+            tuning_run(m, 30.0, true, true, 9.0),
+            tuning_run(m, 30.0, true, true, 9.5),
+            tuning_run(m, 45.0, true, true, 7.0),
+            tuning_run(m, 45.0, true, true, 7.5),
+        ];
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        assert_eq!(tuning_choice(&refs, m), Some(45.0));
+        // Without successes the seated rate decides.
+        let none = [
+            tuning_run(m, 20.0, false, false, 5.0),
+            tuning_run(m, 30.0, false, true, 50.0),
+        ];
+        let refs: Vec<&RunResult> = none.iter().collect();
+        assert_eq!(tuning_choice(&refs, m), Some(30.0));
+        // Another method's runs do not count.
+        assert_eq!(tuning_choice(&refs, Method::Spiral), None);
+    }
+
+    #[test]
+    fn a_bound_reports_the_worst_and_the_share_within() {
+        let m = Method::MspImpedance;
+        let runs = [
+            tuning_run(m, 20.0, true, true, 6.0),
+            tuning_run(m, 20.0, true, true, 11.0),
+        ];
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let c = bound("peak", "< 10 N", &refs, |r| r.peak_force_n, 10.0, "N");
+        assert_eq!(c.pass, Some(false));
+        assert!(
+            c.ours.contains("worst 11.000 N") && c.ours.contains("1/2"),
+            "{}",
+            c.ours
+        );
+        let ok = bound("peak", "< 12 N", &refs, |r| r.peak_force_n, 12.0, "N");
+        assert_eq!(ok.pass, Some(true));
+        assert_eq!(
+            bound("none", "-", &[], |r| r.peak_force_n, 1.0, "").pass,
+            None
+        );
+    }
+
+    #[test]
+    fn the_headline_counts_every_study_once() {
+        let m = Method::MspImpedance;
+        let mut runs = vec![tuning_run(m, 20.0, true, true, 6.0)];
+        let mut dynamic = tuning_run(m, 20.0, false, true, 12.0);
+        dynamic.spec.study = Study::Dynamic;
+        dynamic.spec.scenario = "d".into();
+        runs.push(dynamic);
+        let mut md = String::new();
+        headline(&mut md, &runs);
+        assert!(md.contains("Tuning of each method"), "{md}");
+        assert!(md.contains("1/1 (100 %"), "{md}");
+        assert!(md.contains("Dynamic effects"), "{md}");
+        assert!(md.contains("0/1 (0 %"), "{md}");
+    }
 }
