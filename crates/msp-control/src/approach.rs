@@ -43,15 +43,28 @@ pub fn first_contact_depth(features: &HoleFeatures, lateral: f64) -> f64 {
 /// When `config` is invalid, `lateral` is not finite, or the belief's mean is not a valid
 /// triangle.
 pub fn guard_depth(belief: &FeatureBelief, lateral: f64, config: &ApproachConfig) -> Result<f64> {
-    config.validate()?;
     msp_types::error::check_all_finite("approach.lateral", [lateral].iter())?;
-    let features = HoleFeatures::from_vector(belief.mean())?;
-    let cov = belief.covariance();
-    let (s_depth, s_lateral) = (cov[(2, 2)].max(0.0).sqrt(), cov[(3, 3)].max(0.0).sqrt());
+    let (features, s_depth, s_lateral) = target_spread(belief, config)?;
     let band = config.sigmas * s_lateral;
     let depth = first_contact_depth(&features, lateral - band)
         .min(first_contact_depth(&features, lateral + band));
     Ok(depth - config.sigmas * s_depth - config.standoff_m)
+}
+
+/// The belief's mean triangle and the standard deviations of `B`'s depth and lateral
+/// position, once `config` is checked.
+fn target_spread(
+    belief: &FeatureBelief,
+    config: &ApproachConfig,
+) -> Result<(HoleFeatures, f64, f64)> {
+    config.validate()?;
+    let features = HoleFeatures::from_vector(belief.mean())?;
+    let cov = belief.covariance();
+    Ok((
+        features,
+        cov[(2, 2)].max(0.0).sqrt(),
+        cov[(3, 3)].max(0.0).sqrt(),
+    ))
 }
 
 /// Depth past which a tool not yet lined up with the hole must be slow: the shallowest place
@@ -61,9 +74,7 @@ pub fn guard_depth(belief: &FeatureBelief, lateral: f64, config: &ApproachConfig
 /// # Errors
 /// When `config` is invalid or the belief's mean is not a valid triangle.
 pub fn mouth_guard_depth(belief: &FeatureBelief, config: &ApproachConfig) -> Result<f64> {
-    config.validate()?;
-    let features = HoleFeatures::from_vector(belief.mean())?;
-    let s_depth = belief.covariance()[(2, 2)].max(0.0).sqrt();
+    let (features, s_depth, _) = target_spread(belief, config)?;
     let rim = features.a()[0].min(features.c()[0]);
     Ok(rim - config.sigmas * s_depth - config.standoff_m)
 }

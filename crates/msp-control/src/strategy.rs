@@ -381,6 +381,8 @@ pub struct MspController<R, G, const N: usize> {
     last_seated_observation: Option<f64>,
     /// The capture time of the last camera frame given to the motion model.
     last_motion_vision: Option<f64>,
+    /// The object's fitted motion at the current period (zero for a static object).
+    motion_now: CartesianReference<2>,
     /// The time the belief refers to (the object has moved since by the motion model's
     /// displacement).
     belief_t: f64,
@@ -488,6 +490,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             motion,
             last_seated_observation: None,
             last_motion_vision: None,
+            motion_now: CartesianReference::at_rest(Vector2::zeros()),
             belief_t: 0.0,
             aim: (*prior.target(), 0.0),
             corrected_aim: (*prior.target(), 0.0),
@@ -546,7 +549,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         // decision is never taken on a force still rising through the preload.
         let in_range = self.in_range_since.is_some();
         let in_range_for = self.in_range_since.map_or(0.0, |t0| frame.t - t0);
-        let object_velocity = self.object_velocity(frame.t);
+        let object_velocity = self.motion_now.xd;
         match &mut self.episode {
             Episode::Free { still_since } => {
                 if force >= c.contact_on_n {
@@ -635,7 +638,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
     fn track_settling(&mut self, frame: &SensorFrame<N, 2>) {
         let c = self.config.exploration;
         let axial = -self.filtered_force[0];
-        let object_velocity = self.object_velocity(frame.t);
+        let object_velocity = self.motion_now.xd;
         if let Episode::Contact {
             reference,
             reference_axial_n,
@@ -669,7 +672,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         self.last_exploration_t = Some(now);
         // The object moved since the belief's time: carry the belief along (a shared
         // translation of every corner, by the fitted motion).
-        let shift = self.displacement(now).x - self.displacement(self.belief_t).x;
+        let shift = self.motion_now.x - self.displacement(self.belief_t).x;
         if shift != Vector2::zeros() {
             let mut mean = *self.belief.mean();
             for i in 0..3 {
@@ -713,8 +716,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 };
                 self.aim = (c.target(), now);
                 self.corrected_aim = self.aim;
-                self.inner
-                    .set_target(c.target() - self.displacement(now).x)?;
+                self.inner.set_target(c.target() - self.motion_now.x)?;
                 // Seated: the impedance takes the force to F_d from here, not the slow
                 // reference.
                 if self.config.jump_when_seated
@@ -833,6 +835,8 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
         let tared = self.tare(raw);
         let frame = &tared;
         self.observe_motion(frame)?;
+        // The object's fitted motion now, computed once per period for every use below.
+        self.motion_now = self.displacement(frame.t);
         if self.decision == Some(Decision::Finish) {
             if !self.released {
                 // Finished: from the next period on, release the tool (no desired force) and
@@ -842,7 +846,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
                 let back = frame.x_end - Vector2::new(self.config.retract_m, 0.0);
                 self.aim = (back, frame.t);
             }
-            self.apply_aim(frame.t)?;
+            self.apply_aim()?;
             return self.inner.compute(frame);
         }
         self.filter_force(frame);
@@ -893,7 +897,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
             .last_exploration_t
             .is_none_or(|t| frame.t - t >= self.config.exploration.min_interval_s);
         if !self.retreating && self.face_search(frame)? {
-            self.apply_aim(frame.t)?;
+            self.apply_aim()?;
             return self.inner.compute(frame);
         }
         if !self.retreating && rested {
@@ -913,7 +917,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
                 self.explore(frame.t, sample, trigger, velocity, None)?;
             }
         }
-        self.apply_aim(frame.t)?;
+        self.apply_aim()?;
         self.inner.compute(frame)
     }
 
@@ -1058,11 +1062,6 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         )
     }
 
-    /// The object's velocity at `t` by the fitted motion.
-    fn object_velocity(&self, t: f64) -> Vector2<f64> {
-        self.displacement(t).xd
-    }
-
     /// Feeds the motion model: every fresh camera frame's `B` (at its capture time), and the
     /// seat's position (the end less the contact's penetration) while the tool is seated.
     fn observe_motion(&mut self, frame: &SensorFrame<N, 2>) -> Result<()> {
@@ -1109,11 +1108,12 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         Ok(())
     }
 
-    /// Sets the inner controller's target for time `t`: the aim carried along with the object
-    /// from its time, as a fixed target in the object's frame plus the frame's motion.
-    fn apply_aim(&mut self, t: f64) -> Result<()> {
+    /// Sets the inner controller's target for this period: the aim carried along with the
+    /// object from its time, as a fixed target in the object's frame plus the frame's motion
+    /// now.
+    fn apply_aim(&mut self) -> Result<()> {
         let (target, at) = self.aim;
         self.inner.set_target(target - self.displacement(at).x)?;
-        self.inner.set_target_motion(&self.displacement(t))
+        self.inner.set_target_motion(&self.motion_now)
     }
 }

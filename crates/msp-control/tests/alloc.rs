@@ -10,8 +10,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use msp_control::{
-    CartesianController, Compliance, ImpedanceParams, InnerLoop, MspConfig, MspController,
-    PliabilityModel,
+    CartesianController, Compliance, ImpedanceParams, InnerLoop, MotionConfig, MspConfig,
+    MspController, PliabilityModel,
 };
 use msp_types::{
     Controller, FeatureBelief, HoleFeatures, SensorFrame, TaskSpec, Wall, WallClassifier,
@@ -68,7 +68,11 @@ fn the_msp_loop_allocates_nothing_per_step_after_warm_up() {
     let initial = FeatureBelief::diagonal(hole.to_vector(), Vector6::repeat(1e-3)).unwrap();
     let mut c = MspController::new(
         inner,
-        MspConfig::default(),
+        // With a platform's motion to fit: the motion model runs every period too.
+        MspConfig {
+            motion: Some(MotionConfig::platform(2.0, 1e-3)),
+            ..MspConfig::default()
+        },
         TaskSpec::default(),
         initial,
         ChaCha8Rng::seed_from_u64(1),

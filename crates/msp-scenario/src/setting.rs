@@ -202,7 +202,6 @@ impl ControlSetting {
                 "a whole multiple of the drive's period (50 us in the scaled setting)",
             ));
         }
-        let inner = self.drive_period_s.unwrap_or(self.control_period_s);
         if self.lambda * inner > 0.1 + 1e-9 {
             return Err(invalid(
                 "lambda",

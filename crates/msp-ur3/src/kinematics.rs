@@ -338,12 +338,6 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn close(a: &Isometry3<f64>, b: &Isometry3<f64>) -> f64 {
-        let dt = (a.translation.vector - b.translation.vector).norm();
-        let dr = a.rotation.angle_to(&b.rotation);
-        dt.max(dr)
-    }
-
     #[test]
     fn the_zero_configuration_matches_the_published_geometry() {
         // At q = 0 the UR arm stretches along -x by a2 + a3, the flange at y = -d4 - ... :
@@ -451,7 +445,7 @@ mod tests {
             let solutions = k.inverse(&pose, 1e-9).unwrap();
             prop_assert!(!solutions.is_empty() && solutions.len() <= 8);
             for s in &solutions {
-                prop_assert!(close(&k.flange(s), &pose) < 1e-8, "{s} -> {:?}", k.flange(s));
+                prop_assert!(close_to(&k.flange(s), &pose, 1e-8), "{s} -> {:?}", k.flange(s));
             }
             // The solution nearest the configuration itself is that configuration.
             let nearest = k.inverse_nearest(&pose, &q, 1e-9).unwrap();
