@@ -29,7 +29,7 @@
 //! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
 //! overrides of the methods' tuned parameters `approach_speed_mm_s`, `vi_rate_per_s`,
 //! `spiral_pitch_mm`, and the overrides of the setting's `control_period_ms`,
-//! `contact_stiffness_n_m`, `impedance_m_d` and `lambda`, and of the F/T sensor's
+//! `contact_stiffness_n_m`, `impedance_m_d`, `impedance_b_d` and `lambda`, and of the F/T sensor's
 //! `ft_rate_hz` and `ft_latency_ms` (see
 //! [`RunSpec`] for their meaning and units). An unknown field, a bad value or an
 //! out-of-range value is an error naming the line and the field.
@@ -184,6 +184,7 @@ grid! {
     control_period_ms: f64 as Some,
     contact_stiffness_n_m: f64 as Some,
     impedance_m_d: f64 as Some,
+    impedance_b_d: f64 as Some,
     lambda: f64 as Some,
     ft_rate_hz: f64 as Some,
     ft_latency_ms: f64 as Some,

@@ -12,11 +12,21 @@
 //! The inner loop must track faster than the outer force loop moves. With the contact
 //! stiffness `k` and the command tracked, the force loop of (61) is the second-order
 //! `M_d y'' + B_d y' + (k + K_d) y = ...`; the sliding surface (64) closes at `lambda`.
-//! - **Scaled** (the bulk of the matrix): the experiment impedance of 5.2.1 on a 1e5 N/m
-//!   contact: `omega_n = sqrt((k + K_d) / M_d) = 708` rad/s, damping ratio 0.36 (an
-//!   underdamped loop: a step of `F_d` overshoots by about 30 %), with `lambda = 2000`; the
-//!   controller, its sliding mode inside, at 50 us (`lambda T = 0.1`) on a 50 us plant step,
-//!   the F/T sensor read at every plant step.
+//! - **Scaled** (the bulk of the matrix): the experiment impedance of 5.2.1 with
+//!   `lambda = 2000`; the controller, its sliding mode inside, at 50 us (`lambda T = 0.1`) on
+//!   a 50 us plant step; the F/T sensor at 1 kHz with 1 ms of latency, as a real one
+//!   (each reading held over 20 control periods); a 2e4 N/m contact chain (tool, sensor and
+//!   the workpiece's mount; 0.5 mm at 10 N). The force loop then runs at the sensor's 1 ms
+//!   with one period of delay, stable below 7.5e4 N/m (`msp_control::ForceLoop`): the chain
+//!   keeps a gain margin of 3.7 there, and the seat's two walls (laterally about `2 k`) stay
+//!   inside. `omega_n = sqrt((k + K_d) / M_d) = 319` rad/s, damping ratio 0.79. The
+//!   desired force sits in the middle of `(F_preload, F_max)`: the seat force ripples
+//!   (friction flips with the loop's delay, about 0.6 N) and must hold above the preload
+//!   with room, and the impact overshoots it by up to about 2 N.
+//! - **Ideal sensor** (the paper's simulated reading, kept as rows: `ft_rate_hz = 20000`,
+//!   `ft_latency_ms = 0`, `contact_stiffness_n_m = 1e5`): the F/T read at every plant step
+//!   on a 1e5 N/m contact, `omega_n = 708` rad/s, damping ratio 0.36. Read at 1 kHz with
+//!   1 ms latency, that contact lies outside the stable region: the seat force chatters.
 //! - **A robot's command period** (`control_period_ms` of a run: 1 ms for a torque-controlled
 //!   arm, 2 ms for a UR e-Series, 8 ms for a CB3): the strategy and the pliability model run at
 //!   that period and send `X_c` as a position command to the sliding mode as the robot's drive
@@ -109,11 +119,11 @@ impl ControlSetting {
                 plant_step_s: 50e-6,
                 drive_period_s: None,
                 control_period_s: 50e-6,
-                contact_stiffness_n_m: 1e5,
-                ft_rate_hz: None,
-                ft_latency_s: 0.0,
+                contact_stiffness_n_m: 2e4,
+                ft_rate_hz: Some(ROBOT_FT_RATE_HZ),
+                ft_latency_s: ROBOT_FT_LATENCY_S,
                 reference_omega: 40.0,
-                f_desired_n: 6.5,
+                f_desired_n: 7.5,
                 m_bar,
                 servo: None,
             },
@@ -122,12 +132,18 @@ impl ControlSetting {
                 lambda: 50_000.0,
                 plant_step_s: 1e-6,
                 control_period_s: 1e-6,
+                contact_stiffness_n_m: 1e5,
+                ft_rate_hz: None,
+                ft_latency_s: 0.0,
                 ..Self::of(Setting::Scaled)
             },
             Setting::PaperLambda => Self {
                 lambda: 50_000.0,
                 plant_step_s: 1e-6,
                 control_period_s: 2e-6,
+                contact_stiffness_n_m: 1e5,
+                ft_rate_hz: None,
+                ft_latency_s: 0.0,
                 ..Self::of(Setting::Scaled)
             },
         }
@@ -174,6 +190,9 @@ impl ControlSetting {
         if let Some(m) = spec.impedance_m_d {
             s.impedance.m_d = nalgebra::Vector2::repeat(m);
         }
+        if let Some(b) = spec.impedance_b_d {
+            s.impedance.b_d = nalgebra::Vector2::repeat(b);
+        }
         if let Some(l) = spec.lambda {
             s.lambda = l;
         }
@@ -181,10 +200,20 @@ impl ControlSetting {
         s
     }
 
-    /// Periods of delay between the command `X_c` and the force the controller reads back:
-    /// the F/T latency rounded up to whole control periods, plus the drive's interpolation.
+    /// The period of the force loop: the control period, or the F/T sensor's when that is
+    /// longer (a controller faster than its sensor holds each reading over several periods,
+    /// which the loop sees as one reading per sensor period), s.
+    pub fn force_loop_period_s(&self) -> f64 {
+        self.ft_rate_hz.map_or(self.control_period_s, |r| {
+            self.control_period_s.max(1.0 / r)
+        })
+    }
+
+    /// Periods of the force loop ([`ControlSetting::force_loop_period_s`]) between the
+    /// command `X_c` and the force the controller reads back: the F/T latency rounded up to
+    /// whole periods, plus the drive's interpolation.
     pub fn force_delay_periods(&self) -> usize {
-        let latency = (self.ft_latency_s / self.control_period_s - 1e-9)
+        let latency = (self.ft_latency_s / self.force_loop_period_s() - 1e-9)
             .ceil()
             .max(0.0);
         let drive = if self.drive_period_s.is_some() {
@@ -205,7 +234,7 @@ impl ControlSetting {
             self.impedance.m_d[0],
             self.impedance.b_d[0],
             self.impedance.k_d[0],
-            self.control_period_s,
+            self.force_loop_period_s(),
             self.force_delay_periods(),
         )?;
         match &self.servo {
@@ -263,9 +292,10 @@ impl ControlSetting {
                 "contact_stiffness_n_m",
                 self.contact_stiffness_n_m,
                 "inside the stable region of the force loop at the control period with its \
-                 delays (docs/performance.md: below about 4.7e4 N/m at 1 ms, 2.6e4 at 2 ms, \
-                 7.5e3 at 8 ms with the experiment impedance; through a UR3's servoj 4.9e3 at \
-                 2 ms and 3.5e3 at 8 ms)",
+                 delays (docs/performance.md: with the experiment impedance below about \
+                 7.5e4 N/m with the F/T at 1 kHz and 1 ms latency, 4.7e4 at a 1 ms period, \
+                 2.6e4 at 2 ms, 7.5e3 at 8 ms; through a UR3's servoj 4.9e3 at 2 ms and \
+                 3.5e3 at 8 ms)",
             ));
         }
         Ok(())
@@ -305,15 +335,28 @@ mod tests {
 
     #[test]
     fn every_setting_is_inside_the_stable_region_of_the_contact_loop() {
-        // The force loop of (61) closed around the contact spring with the force one control
-        // period late: its spectral radius must stay below 1 at the setting's period, also at
-        // 4x the stiffness (two walls of a wedge stiffening the seat).
+        // The force loop of (61) closed around the contact spring with the force as late as
+        // the sensor reads it: its spectral radius must stay below 1 at the loop's period,
+        // also at 2x the stiffness (the two walls of the seat, laterally).
         for s in [Setting::Scaled, Setting::Paper, Setting::PaperLambda] {
             let c = ControlSetting::of(s);
             assert!(c.validate(&row(s, None, None)).is_ok(), "{s:?}");
             let l = c.force_loop().unwrap();
-            assert!(l.is_stable(4.0 * c.contact_stiffness_n_m).unwrap(), "{s:?}");
+            assert!(l.is_stable(2.0 * c.contact_stiffness_n_m).unwrap(), "{s:?}");
         }
+        // The scaled setting's loop runs at its sensor's 1 ms with one period of delay: the
+        // ideal-sensor rows' 1e5 N/m contact lies outside it, and the check refuses it.
+        let c = ControlSetting::of(Setting::Scaled);
+        assert_eq!(c.force_loop_period_s(), 1e-3);
+        assert_eq!(c.force_delay_periods(), 1);
+        let stiff = row(Setting::Scaled, None, Some(1e5));
+        assert!(ControlSetting::of_run(&stiff).validate(&stiff).is_err());
+        let ideal = RunSpec {
+            ft_rate_hz: Some(20_000.0),
+            ft_latency_ms: Some(0.0),
+            ..stiff
+        };
+        assert!(ControlSetting::of_run(&ideal).validate(&ideal).is_ok());
         // And the same check fails where it should: the printed impedance at 0.3 ms on 1e5 N/m.
         let c = ControlSetting::of(Setting::Paper);
         let rho = msp_control::pliability::contact_loop_spectral_radius(
@@ -337,8 +380,12 @@ mod tests {
         assert_eq!(c.ft_rate_hz, Some(1000.0));
         assert_eq!(c.force_delay_periods(), 2);
         assert!(c.validate(&spec).is_ok());
-        // The scaled setting's own 1e5 N/m lies outside it (critical about 4.7e4 N/m).
-        let stiff = row(Setting::Scaled, Some(1.0), None);
+        // The ideal-sensor rows' 1e5 N/m lies outside it (critical about 4.7e4 N/m), as does
+        // the scaled setting's own 2e4 N/m at 8 ms.
+        let stiff = row(Setting::Scaled, Some(1.0), Some(1e5));
+        let e = ControlSetting::of_run(&stiff).validate(&stiff).unwrap_err();
+        assert!(e.to_string().contains("contact_stiffness_n_m"), "{e}");
+        let stiff = row(Setting::Scaled, Some(8.0), None);
         let e = ControlSetting::of_run(&stiff).validate(&stiff).unwrap_err();
         assert!(e.to_string().contains("contact_stiffness_n_m"), "{e}");
         // 8 ms (a CB3): latency rounds up to one period; 5e3 N/m inside, 1e4 outside.
@@ -444,7 +491,7 @@ mod tests {
             );
         }
         let scaled = ControlSetting::of(Setting::Scaled).force_loop_poles();
-        assert!((scaled.0 - 708.2).abs() < 1.0, "omega_n {}", scaled.0);
+        assert!((scaled.0 - 318.6).abs() < 0.1, "omega_n {}", scaled.0);
         let p = ControlSetting::of(Setting::Paper);
         assert_eq!(ControlSetting::of(Setting::PaperLambda).lambda, 50_000.0);
         assert_eq!(p.lambda, 50_000.0, "the paper's own lambda (67)");

@@ -117,11 +117,11 @@ impl Method {
         };
         match self {
             Method::MspImpedance => Tuned {
-                approach_speed_mm_s: 30.0,
+                approach_speed_mm_s: 60.0,
                 ..defaults
             },
             Method::MspRigid => Tuned {
-                approach_speed_mm_s: 30.0,
+                approach_speed_mm_s: 60.0,
                 ..defaults
             },
             Method::VariableImpedance => Tuned {
@@ -399,6 +399,10 @@ pub struct RunSpec {
     /// of `M_d` against `lambda` that explains 5.1.1's values).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub impedance_m_d: Option<f64>,
+    /// Override of the impedance damping `B_d` of (61) on both axes, N s/m (the setting's
+    /// otherwise: at a sensor's or robot's period, the damping designed for its delay).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impedance_b_d: Option<f64>,
     /// Override of the setting's sliding-mode `lambda` of (64), 1/s (`lambda T` at the
     /// setting's sliding-mode period must stay at most 0.1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -473,6 +477,7 @@ impl Default for RunSpec {
             ft_rate_hz: None,
             ft_latency_ms: None,
             impedance_m_d: None,
+            impedance_b_d: None,
             lambda: None,
             plant_step_divisor: 1,
         }
@@ -595,6 +600,9 @@ impl RunSpec {
         }
         if let Some(m) = self.impedance_m_d {
             check("impedance_m_d", m, m > 0.0 && m <= 10.0, "in (0, 10] kg")?;
+        }
+        if let Some(b) = self.impedance_b_d {
+            check("impedance_b_d", b, b > 0.0 && b <= 1e5, "in (0, 1e5] N s/m")?;
         }
         if let Some(l) = self.lambda {
             check("lambda", l, l > 0.0 && l <= 1e6, "in (0, 1e6] 1/s")?;

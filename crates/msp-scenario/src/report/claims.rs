@@ -407,26 +407,45 @@ pub(super) fn comparison(md: &mut String, runs: &[&RunResult]) {
     );
 }
 
+/// Median peak forces closer than this (relative) count as equal in the tuning rule: the
+/// tolerance within which the convergence study calls two forces the same
+/// (`crate::convergence::Tolerance`).
+pub const TUNING_FORCE_TOLERANCE: f64 = 0.1;
+
 /// The tuning rule, the same for every method: over the values tried for the method's knob
 /// (on the tuning seeds), the highest success rate; then the highest rate of ground-truth
-/// seated runs (for a method that cannot decide); then the lowest median peak force.
+/// seated runs (for a method that cannot decide); then the lower median peak force, unless
+/// the two lie within [`TUNING_FORCE_TOLERANCE`] of each other, where the shorter median time
+/// to Finish decides (a method that never decides: the lower peak force). Values are taken in
+/// ascending order, each against the best so far.
 pub fn tuning_choice(runs: &[&RunResult], method: Method) -> Option<f64> {
-    let mut best: Option<(f64, (usize, usize, f64))> = None;
+    struct Score {
+        success: usize,
+        seated: usize,
+        peak_n: f64,
+        finish_s: f64,
+    }
+    let better = |a: &Score, b: &Score| -> bool {
+        if (a.success, a.seated) != (b.success, b.seated) {
+            return (a.success, a.seated) > (b.success, b.seated);
+        }
+        let close = (a.peak_n - b.peak_n).abs() <= TUNING_FORCE_TOLERANCE * a.peak_n.min(b.peak_n);
+        if close && a.finish_s != b.finish_s {
+            a.finish_s < b.finish_s
+        } else {
+            a.peak_n < b.peak_n
+        }
+    };
+    let mut best: Option<(f64, Score)> = None;
     for (value, g) in tuning_groups(runs, method) {
-        let n = g.len();
-        let score = (
-            g.iter().filter(|r| r.success).count() * 1000 / n.max(1),
-            g.iter().filter(|r| r.seated_at_s.is_some()).count() * 1000 / n.max(1),
-            median(g.iter().map(|r| r.peak_force_n)).unwrap_or(f64::INFINITY),
-        );
-        let better = match &best {
-            None => true,
-            Some((_, b)) => {
-                (score.0, score.1) > (b.0, b.1)
-                    || ((score.0, score.1) == (b.0, b.1) && score.2 < b.2)
-            }
+        let n = g.len().max(1);
+        let score = Score {
+            success: g.iter().filter(|r| r.success).count() * 1000 / n,
+            seated: g.iter().filter(|r| r.seated_at_s.is_some()).count() * 1000 / n,
+            peak_n: median(g.iter().map(|r| r.peak_force_n)).unwrap_or(f64::INFINITY),
+            finish_s: median(g.iter().filter_map(|r| r.time_to_finish_s)).unwrap_or(f64::INFINITY),
         };
-        if better {
+        if best.as_ref().is_none_or(|(_, b)| better(&score, b)) {
             best = Some((value, score));
         }
     }
@@ -457,10 +476,12 @@ pub(super) fn tuning(md: &mut String, runs: &[&RunResult]) {
         "Each method has one parameter, tuned by one rule on seeds no other study uses (the \
          `tune-*` scenarios; seeds derive from the scenario name): over the values tried, the \
          highest success rate, then the highest rate of ground-truth seated runs (for a method \
-         that cannot decide), then the lowest median peak force. The chosen values are the \
-         defaults every other study runs (`Method::tuned`).\n\n",
+         that cannot decide), then the lowest median peak force, where peak forces within 10 % \
+         of each other (the convergence study's tolerance) count as equal and the shorter \
+         median time to Finish decides. The chosen values are the defaults every other study \
+         runs (`Method::tuned`).\n\n",
     );
-    md.push_str("| method | parameter | value | runs | success | seated | median peak force (N) | |\n|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| method | parameter | value | runs | success | seated | median peak force (N) | median time to Finish (s) | |\n|---|---|---|---|---|---|---|---|---|\n");
     let mut checks = Vec::new();
     for m in Method::ALL {
         let groups = tuning_groups(runs, m);
@@ -471,7 +492,7 @@ pub(super) fn tuning(md: &mut String, runs: &[&RunResult]) {
         for (v, g) in &groups {
             let _ = writeln!(
                 md,
-                "| {} | `{}` | {v} | {} | {} | {} | {} | {} |",
+                "| {} | `{}` | {v} | {} | {} | {} | {} | {} | {} |",
                 m.label(),
                 m.knob(),
                 g.len(),
@@ -481,6 +502,7 @@ pub(super) fn tuning(md: &mut String, runs: &[&RunResult]) {
                     g.len()
                 ),
                 fmt(median(g.iter().map(|r| r.peak_force_n)), 2),
+                fmt(median(g.iter().filter_map(|r| r.time_to_finish_s)), 2),
                 if Some(*v) == chosen { "chosen" } else { "" },
             );
         }
@@ -613,6 +635,25 @@ mod tests {
         assert_eq!(tuning_choice(&refs, m), Some(30.0));
         // Another method's runs do not count.
         assert_eq!(tuning_choice(&refs, Method::Spiral), None);
+        // Peak forces within 10 %: the faster Finish decides; beyond it, the lower force.
+        let mut close = [
+            tuning_run(m, 20.0, true, true, 8.5),
+            tuning_run(m, 60.0, true, true, 8.6),
+        ];
+        close[0].time_to_finish_s = Some(2.0);
+        close[1].time_to_finish_s = Some(1.5);
+        let refs: Vec<&RunResult> = close.iter().collect();
+        assert_eq!(tuning_choice(&refs, m), Some(60.0));
+        close[1].peak_force_n = 9.5;
+        let refs: Vec<&RunResult> = close.iter().collect();
+        assert_eq!(tuning_choice(&refs, m), Some(20.0));
+        // A method that never decides: within the tolerance, still the lower force.
+        let undecided = [
+            tuning_run(m, 1.0, false, true, 8.6),
+            tuning_run(m, 10.0, false, true, 8.5),
+        ];
+        let refs: Vec<&RunResult> = undecided.iter().collect();
+        assert_eq!(tuning_choice(&refs, m), Some(10.0));
     }
 
     #[test]
