@@ -263,12 +263,146 @@ pub(super) fn dynamic(md: &mut String, runs: &[&RunResult]) {
         .collect();
     let mut checks = dynamic_checks(&named, "the four conditions 5.2 names");
     checks.extend(dynamic_checks(runs, "the whole grid, A 1-3 mm x f 1-5 Hz"));
+    let cells = grid_cells(runs);
+    checks.extend(cell_checks(&cells));
     checks_md(md, &checks);
+    cells_md(md, &cells);
     confusion_md(
         md,
         &confusion_of(runs),
         "55 decisions per workpiece, Fig. 18",
     );
+}
+
+/// Peak platform speed `2 pi A f` up to which a cell of the grid counts as slow, mm/s: there
+/// the strategy must succeed in at least [`SLOW_CELL_SUCCESS`] of the runs, beyond it (up to
+/// 94 mm/s, where an impact the approach does not match alone exceeds `F_max`) in at least
+/// [`FAST_CELL_SUCCESS`].
+pub(super) const SLOW_CELL_SPEED_MM_S: f64 = 40.0;
+/// Least success rate on every slow cell.
+pub(super) const SLOW_CELL_SUCCESS: f64 = 0.95;
+/// Least success rate on every fast cell.
+pub(super) const FAST_CELL_SUCCESS: f64 = 0.80;
+
+/// One cell `(A, f)` of the platform's grid, both workpieces pooled.
+pub(super) struct Cell<'a> {
+    amplitude_mm: f64,
+    frequency_hz: f64,
+    runs: Vec<&'a RunResult>,
+}
+
+impl Cell<'_> {
+    /// The platform's peak speed `2 pi A f`, mm/s.
+    fn speed_mm_s(&self) -> f64 {
+        core::f64::consts::TAU * self.amplitude_mm * self.frequency_hz
+    }
+
+    /// The force of an impact at the platform's peak speed that the approach does not match,
+    /// `v sqrt(k M_d)` on the cell's contact and impedance (the first run's setting), N.
+    fn impact_bound_n(&self) -> Option<f64> {
+        let s = crate::setting::ControlSetting::of_run(&self.runs.first()?.spec);
+        Some(self.speed_mm_s() * 1e-3 * (s.contact_stiffness_n_m * s.impedance.m_d[0]).sqrt())
+    }
+
+    fn successes(&self) -> usize {
+        self.runs.iter().filter(|r| r.success).count()
+    }
+}
+
+/// The runs of MSP + impedance on a moving platform, by cell, ascending in `A` then `f`.
+pub(super) fn grid_cells<'a>(runs: &[&'a RunResult]) -> Vec<Cell<'a>> {
+    let mut cells: Vec<Cell<'a>> = Vec::new();
+    for r in runs
+        .iter()
+        .copied()
+        .filter(|r| r.spec.method == Method::MspImpedance && r.spec.amplitude_mm > 0.0)
+    {
+        let (a, f) = (r.spec.amplitude_mm, r.spec.frequency_hz);
+        match cells
+            .iter_mut()
+            .find(|c| c.amplitude_mm == a && c.frequency_hz == f)
+        {
+            Some(c) => c.runs.push(r),
+            None => cells.push(Cell {
+                amplitude_mm: a,
+                frequency_hz: f,
+                runs: vec![r],
+            }),
+        }
+    }
+    cells.sort_by(|x, y| {
+        (x.amplitude_mm, x.frequency_hz)
+            .partial_cmp(&(y.amplitude_mm, y.frequency_hz))
+            .unwrap_or(core::cmp::Ordering::Equal)
+    });
+    cells
+}
+
+/// Every slow cell at least [`SLOW_CELL_SUCCESS`], every fast one at least
+/// [`FAST_CELL_SUCCESS`]; each check names its worst cell.
+pub(super) fn cell_checks(cells: &[Cell]) -> Vec<Check> {
+    let mut checks = Vec::new();
+    for (slow, least, label) in [
+        (true, SLOW_CELL_SUCCESS, "at most"),
+        (false, FAST_CELL_SUCCESS, "above"),
+    ] {
+        let of: Vec<&Cell> = cells
+            .iter()
+            .filter(|c| (c.speed_mm_s() <= SLOW_CELL_SPEED_MM_S) == slow)
+            .collect();
+        let worst = of.iter().min_by(|x, y| {
+            let rate = |c: &Cell| c.successes() as f64 / c.runs.len().max(1) as f64;
+            rate(x).total_cmp(&rate(y))
+        });
+        checks.push(Check {
+            what: format!(
+                "success on every cell whose peak platform speed 2 pi A f is {label} \
+                 {SLOW_CELL_SPEED_MM_S} mm/s ({} cells)",
+                of.len()
+            ),
+            paper: format!("at least {:.0} % (ours: issue 11)", 100.0 * least),
+            ours: match worst {
+                Some(c) => format!(
+                    "worst {} at A {} mm, f {} Hz",
+                    pct(c.successes(), c.runs.len()),
+                    c.amplitude_mm,
+                    c.frequency_hz
+                ),
+                None => "-".into(),
+            },
+            pass: worst.map(|c| c.successes() as f64 >= least * c.runs.len() as f64 - 1e-9),
+        });
+    }
+    checks
+}
+
+/// Each cell's success beside its platform speed and the unmatched impact bound.
+pub(super) fn cells_md(md: &mut String, cells: &[Cell]) {
+    if cells.is_empty() {
+        return;
+    }
+    md.push_str(
+        "Each cell of the grid (both workpieces), MSP + impedance, beside the platform's peak \
+         speed and the force an impact at that speed would add if the approach did not match \
+         the object's motion (`v sqrt(k M_d)` on the cell's contact and impedance):\n\n\
+         | A (mm) | f (Hz) | peak speed (mm/s) | unmatched impact (N) | runs | success | peak \
+         force (max, N) | collisions (max) |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for c in cells {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.1} | {} | {} | {} | {} | {} |",
+            c.amplitude_mm,
+            c.frequency_hz,
+            c.speed_mm_s(),
+            fmt(c.impact_bound_n(), 2),
+            c.runs.len(),
+            pct(c.successes(), c.runs.len()),
+            fmt(max(c.runs.iter().map(|r| r.peak_force_n)), 2),
+            c.runs.iter().map(|r| r.collisions).max().unwrap_or(0),
+        );
+    }
+    md.push('\n');
 }
 
 pub(super) fn ur3_dynamic(md: &mut String, runs: &[&RunResult]) {
@@ -654,6 +788,57 @@ mod tests {
         ];
         let refs: Vec<&RunResult> = undecided.iter().collect();
         assert_eq!(tuning_choice(&refs, m), Some(10.0));
+    }
+
+    #[test]
+    fn grid_cells_are_judged_by_their_platform_speed() {
+        let run = |a: f64, f: f64, success: bool| {
+            let spec = RunSpec {
+                study: Study::Dynamic,
+                amplitude_mm: a,
+                frequency_hz: f,
+                ..RunSpec::default()
+            };
+            let mut r = crate::runner::failed_for_tests(&spec);
+            r.success = success;
+            r.peak_force_n = 8.0;
+            r
+        };
+        // 1 mm at 5 Hz (31 mm/s) is slow; 3 mm at 5 Hz (94 mm/s) fast.
+        let mut runs = vec![run(1.0, 5.0, true); 19];
+        runs.push(run(1.0, 5.0, false));
+        runs.extend(vec![run(3.0, 5.0, true); 4]);
+        runs.push(run(3.0, 5.0, false));
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let cells = grid_cells(&refs);
+        assert_eq!(cells.len(), 2);
+        assert!((cells[0].speed_mm_s() - 31.42).abs() < 0.01);
+        // The impact bound on the scaled setting's 2e4 N/m and M_d = 0.2: v sqrt(4000).
+        let bound = cells[1].impact_bound_n().unwrap();
+        assert!((bound - 0.09425 * 4000f64.sqrt()).abs() < 1e-3, "{bound}");
+        // 19 of 20 on the slow cell is exactly 95 %: pass; 4 of 5 on the fast one is 80 %.
+        let checks = cell_checks(&cells);
+        assert_eq!(
+            checks.iter().map(|c| c.pass).collect::<Vec<_>>(),
+            [Some(true); 2]
+        );
+        // One more failure on each: both fail, naming the worst cell.
+        runs.push(run(1.0, 5.0, false));
+        runs.push(run(3.0, 5.0, false));
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let checks = cell_checks(&grid_cells(&refs));
+        assert_eq!(
+            checks.iter().map(|c| c.pass).collect::<Vec<_>>(),
+            [Some(false); 2]
+        );
+        assert!(
+            checks[1].ours.contains("A 3 mm, f 5 Hz"),
+            "{}",
+            checks[1].ours
+        );
+        let mut md = String::new();
+        cells_md(&mut md, &grid_cells(&refs));
+        assert_eq!(md.lines().filter(|l| l.starts_with("| 1 | 5 |")).count(), 1);
     }
 
     #[test]
