@@ -5,16 +5,17 @@
 //! The setting used here (stated, not tuned per case): the experiment impedance of 5.2.1
 //! (`M_d = 0.2`, `B_d = 101`, `K_d = 300`) with the sliding mode at a scaled `lambda = 2000`
 //! (`phi = K-hat / lambda`), the controller at 50 us (`lambda T = 0.1`) on a 50 us plant
-//! step (the matrix's scaled setting), contact stiffness 1e5 N/m, the guarded approach (100 mm/s
-//! in free space, 30 mm/s near and in contact), `F_d = 6.5` N, the random walk `Sigma_Delta` of
+//! step (the matrix's scaled setting), the F/T sensor at 1 kHz with 1 ms of latency, a 2e4 N/m
+//! contact chain, the guarded approach (100 mm/s in free space, 60 mm/s near and in contact),
+//! `F_d = 7.5` N (the middle of `(F_preload, F_max)`), the random walk `Sigma_Delta` of
 //! (6) a shared translation at the platform's peak speed times one settling time, the
 //! platform's motion (frequency, amplitude, axis) told to the controller and fitted online, the
 //! Bayesian product as the weighting. As in the matrix the tool starts on the axis the initial
 //! belief says, 50 mm in front of its mouth (the camera sees the hole until the tool is within
 //! `d_v`), and the belief is a rigid shift of the hole by the initial error. The seeds (0-40,
-//! 5000-5099, 6000-6099, 7000-7039) are apart from the matrix's. The inner loop must track
-//! faster than the outer force loop closes (`B_d / (k + K_d)` = 1 ms here); see
-//! docs/equations.md.
+//! 5000-5099, 6000-6099, 7000-7039) are apart from the matrix's. The force loop closes at the
+//! sensor's 1 ms with one period of latency, stable below about 7.5e4 N/m
+//! (`msp_control::ForceLoop`); see docs/equations.md.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -34,7 +35,12 @@ use rand_chacha::ChaCha8Rng;
 const PLANT_STEP: f64 = 50e-6;
 /// The controller's period (the pliability model and the sliding mode), s.
 const DT: f64 = 50e-6;
-const STIFFNESS: f64 = 1e5;
+const STIFFNESS: f64 = 2e4;
+/// The F/T sensor's rate, Hz, and latency, s.
+const FT_RATE_HZ: f64 = 1000.0;
+const FT_LATENCY_S: f64 = 1e-3;
+/// The approach's speed near and in contact (the tuning study's choice), m/s.
+const CONTACT_SPEED: f64 = 0.06;
 const DURATION_S: f64 = 5.0;
 
 struct Run {
@@ -90,6 +96,8 @@ fn insert(seed: u64, c: Conditions) -> Run {
         ..WorldConfig::default()
     };
     wc.contact.stiffness_n_m = STIFFNESS;
+    wc.sensors.force_torque.rate_hz = Some(FT_RATE_HZ);
+    wc.sensors.force_torque.latency_s = FT_LATENCY_S;
     wc.object.motion.amplitude_m = c.amplitude_m;
     wc.object.motion.frequency_hz = c.frequency_hz;
     let start = Vector2::new(-c.standoff_m, 0.0) + c.error;
@@ -102,7 +110,7 @@ fn insert(seed: u64, c: Conditions) -> Run {
     let x0 = world.frame().x_end;
     let model = PliabilityModel::new(ImpedanceParams::experiment(), 40.0, DT, x0)
         .unwrap()
-        .with_max_speed(0.03)
+        .with_max_speed(CONTACT_SPEED)
         .unwrap();
     // M-bar of (69); the controller never sees the plant's M(q).
     let m_bar = msp::control::m_bar_69();
@@ -113,7 +121,7 @@ fn insert(seed: u64, c: Conditions) -> Run {
     )
     .unwrap();
     let approach = ApproachConfig {
-        contact_speed_m_s: 0.03,
+        contact_speed_m_s: CONTACT_SPEED,
         ..ApproachConfig::default()
     };
     let mut guarded =
@@ -141,7 +149,7 @@ fn insert(seed: u64, c: Conditions) -> Run {
     config.estimator.vision.sigma_v_m = 1e-3;
     // The Bayesian product (the matrix's default): a camera frame counts.
     config.estimator.integration = Integration::Product;
-    let task = TaskSpec::new(5.0, 6.5, 10.0).unwrap();
+    let task = TaskSpec::new(5.0, 7.5, 10.0).unwrap();
     // The world's noise reads stream 0 of the seed, the particles stream 1.
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(1);
@@ -270,6 +278,7 @@ fn over_seeds(seed0: u64, n: u64, amplitude_m: f64, frequency_hz: f64) -> f64 {
         Vector2::new(-0.003, 0.0),
     ];
     let (mut succeeded, mut false_finish, mut peak, mut time) = (0u64, 0u64, 0.0f64, 0.0);
+    let mut far = 0u64;
     for k in 0..n {
         let c = Conditions::moving(errors[(k % 4) as usize], amplitude_m, frequency_hz);
         let run = insert(seed0 + k, c);
@@ -282,16 +291,25 @@ fn over_seeds(seed0: u64, n: u64, amplitude_m: f64, frequency_hz: f64) -> f64 {
             time += run.t;
         }
         peak = peak.max(run.peak_force);
+        if run.target_error >= 1e-3 {
+            far += 1;
+        }
     }
     let summary = format!(
         "A = {amplitude_m} m, f = {frequency_hz} Hz, seeds {seed0}..{}: {succeeded}/{n} \
-         succeeded within 4 s (mean {:.2} s), {false_finish} false Finish, peak force {peak:.2} N",
+         succeeded within 4 s (mean {:.2} s), {false_finish} false Finish, peak force {peak:.2} N, \
+         {far} targets 1 mm or more off at the end",
         seed0 + n,
         time / succeeded.max(1) as f64
     );
     eprintln!("{summary}");
     assert_eq!(false_finish, 0, "{summary}");
     assert!(succeeded * 100 >= 95 * n, "{summary}");
+    // The target the strategy aims at, carried with the object's fitted motion, ends within
+    // 1 mm of the true one in at least 95 % of the runs (the corrections compare explorations
+    // in the object's frame; compared in the task frame, 12 of the 40 runs on a hole moving
+    // 3 mm at 5 Hz ended 1 mm or more off, up to 6 mm).
+    assert!(far * 100 <= 5 * n, "{summary}");
     peak
 }
 

@@ -714,11 +714,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         // translation of every corner, by the fitted motion).
         let shift = self.motion_now.x - self.displacement(self.belief_t).x;
         if shift != Vector2::zeros() {
-            let mut mean = *self.belief.mean();
-            for i in 0..3 {
-                mean[2 * i] += shift[0];
-                mean[2 * i + 1] += shift[1];
-            }
+            let mean = shifted(self.belief.mean(), &shift);
             self.belief = FeatureBelief::new(mean, *self.belief.covariance())?;
         }
         self.belief_t = now;
@@ -738,25 +734,35 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             .estimator
             .update(&self.belief, &measurement, &mut self.rng)
             .ok();
-        let observation = Observation::new(sample.x_end, velocity)
+        // The corrections compare this exploration with the last (rule 1's hold, rule 2's
+        // slide): on a moving object that holds only in the object's frame, so the estimate,
+        // the end and its velocity go to the corrector relative to the object's fitted motion
+        // now, and its target comes back into the task frame. (In the task frame a platform
+        // moving the hole along the axis made rule 1 hold a depth the hole had left, up to
+        // twice the amplitude away.)
+        let object = self.motion_now;
+        let observation = Observation::new(sample.x_end - object.x, velocity - object.xd)
             .with_contact(sample.contact)
             .with_previous_decision(self.decision)
             .with_preload_reached(self.task.force_satisfied(sample.f_e.norm()));
         let correction: Option<Correction> = match &estimate {
-            Some(e) => self.corrector.step(e.mean(), &observation).ok(),
+            Some(e) => self
+                .corrector
+                .step(&shifted(e.mean(), &-object.x), &observation)
+                .ok(),
             None => None,
         };
-        match (&estimate, &correction) {
-            (Some(e), Some(c)) => {
+        let corrected_mean = correction.as_ref().map(|c| shifted(&c.mean(), &object.x));
+        let corrected_target = correction.as_ref().map(|c| c.target() + object.x);
+        match (&estimate, corrected_mean, corrected_target) {
+            (Some(e), Some(mean), Some(target)) => {
                 self.belief = match self.config.placement {
                     CorrectionPlacement::Target => e.belief,
-                    CorrectionPlacement::Prior => {
-                        FeatureBelief::new(c.mean(), *e.belief.covariance())?
-                    }
+                    CorrectionPlacement::Prior => FeatureBelief::new(mean, *e.belief.covariance())?,
                 };
-                self.aim = (c.target(), now);
+                self.aim = (target, now);
                 self.corrected_aim = self.aim;
-                self.inner.set_target(c.target() - self.motion_now.x)?;
+                self.inner.set_target(target - self.motion_now.x)?;
                 // Seated: the impedance takes the force to F_d from here, not the slow
                 // reference.
                 if self.config.jump_when_seated
@@ -836,7 +842,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 f_e: sample.f_e,
                 estimate: estimate.map(|e| vector6(e.mean())),
                 effective_sample_size: estimate.map(|e| e.effective_sample_size),
-                corrected: correction.map(|c| vector6(&c.mean())),
+                corrected: corrected_mean.map(|m| vector6(&m)),
                 target,
                 decision: record,
                 decided: settled,
@@ -844,6 +850,16 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         }
         Ok(())
     }
+}
+
+/// The feature vector `v` with every corner moved by `d`.
+fn shifted(v: &msp_types::FeatureVector, d: &Vector2<f64>) -> msp_types::FeatureVector {
+    let mut out = *v;
+    for i in 0..3 {
+        out[2 * i] += d[0];
+        out[2 * i + 1] += d[1];
+    }
+    out
 }
 
 fn vector6(v: &msp_types::FeatureVector) -> [f64; 6] {
