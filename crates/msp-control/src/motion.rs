@@ -39,12 +39,41 @@ pub struct MotionConfig {
     pub seated_std_m: f64,
     /// Shortest time between two seated observations, s.
     pub seated_interval_s: f64,
+    /// Before its first contact the strategy holds the tool where it starts, moving with the
+    /// object, until the fitted velocity is known to this standard deviation at every phase
+    /// (`omega` times [`HarmonicMotion::displacement_std_max`]), m/s: a tool that sets off
+    /// while the motion is still a guess meets the seat with the guess's error in its speed,
+    /// and an unmatched speed `v` adds about `v sqrt(k M_d)` to the impact (0.5 N for 8 mm/s
+    /// on a 2e4 N/m chain with `M_d = 0.2`).
+    #[serde(default = "default_converged_speed_std_m_s")]
+    pub converged_speed_std_m_s: f64,
+    /// The hold ends after this long whatever the fit (0: no hold), s.
+    #[serde(default = "default_observe_max_s")]
+    pub observe_max_s: f64,
+    /// The hold also ends when no fresh camera frame has come for this long (the hole is
+    /// occluded or out of view: waiting would learn nothing), s.
+    #[serde(default = "default_vision_gap_s")]
+    pub vision_gap_s: f64,
+}
+
+fn default_converged_speed_std_m_s() -> f64 {
+    8e-3
+}
+
+fn default_observe_max_s() -> f64 {
+    1.5
+}
+
+fn default_vision_gap_s() -> f64 {
+    0.1
 }
 
 impl MotionConfig {
     /// A platform of frequency `frequency_hz` and amplitude `amplitude_m` along the insertion
     /// axis (the task frame's first axis, the platform's x axis of 5.2.1); the offset's prior
-    /// 20 mm, seated positions to 50 um every 5 ms.
+    /// 20 mm, seated positions to 50 um every 5 ms; before the first contact the tool waits,
+    /// moving with the object, until the fitted velocity is known to 8 mm/s (at most 1.5 s,
+    /// or until the camera has sent nothing for 0.1 s).
     pub fn platform(frequency_hz: f64, amplitude_m: f64) -> Self {
         Self {
             frequency_hz,
@@ -53,6 +82,9 @@ impl MotionConfig {
             offset_std_m: 0.02,
             seated_std_m: 5e-5,
             seated_interval_s: 0.005,
+            converged_speed_std_m_s: default_converged_speed_std_m_s(),
+            observe_max_s: default_observe_max_s(),
+            vision_gap_s: default_vision_gap_s(),
         }
     }
 
@@ -79,6 +111,14 @@ impl MotionConfig {
             0.0,
             false,
         )?;
+        check_config(
+            "motion.converged_speed_std_m_s",
+            self.converged_speed_std_m_s,
+            0.0,
+            true,
+        )?;
+        check_config("motion.observe_max_s", self.observe_max_s, 0.0, false)?;
+        check_config("motion.vision_gap_s", self.vision_gap_s, 0.0, true)?;
         Ok(())
     }
 }
@@ -228,6 +268,19 @@ impl HarmonicMotion {
         self.theta[1].hypot(self.theta[2])
     }
 
+    /// The largest standard deviation of the displacement's fit over a period, m: the
+    /// square root of the larger eigenvalue of the covariance of `(a, b)` (the displacement at
+    /// phase `phi` is `(sin phi, cos phi) . (a, b)`, a unit vector against that covariance).
+    pub fn displacement_std_max(&self) -> f64 {
+        let (p, q, r) = (
+            self.covariance[(1, 1)],
+            self.covariance[(1, 2)],
+            self.covariance[(2, 2)],
+        );
+        let half = 0.5 * (p - r);
+        (0.5 * (p + r) + half.hypot(q)).max(0.0).sqrt()
+    }
+
     /// The standard deviation of the displacement's fit at `t`, m.
     pub fn displacement_std(&self, t: f64) -> f64 {
         let g = Vector3::new(0.0, (self.omega * t).sin(), (self.omega * t).cos());
@@ -242,6 +295,37 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn the_largest_displacement_std_is_the_maximum_over_the_phases() {
+        // A fit from a few noisy frames over part of a period: a correlated covariance of
+        // (a, b). The closed form against a fine sweep of the phase (an independent
+        // computation), and it only shrinks with more frames.
+        let config = MotionConfig::platform(5.0, 3e-3);
+        let mut m = HarmonicMotion::new(config, &Vector2::new(0.35, 0.0)).unwrap();
+        let sweep = |m: &HarmonicMotion| {
+            (0..20_000)
+                .map(|i| m.displacement_std(f64::from(i) * 0.2 / 20_000.0))
+                .fold(0.0, f64::max)
+        };
+        // Before any frame: the prior's A at every phase.
+        assert!((m.displacement_std_max() - 3e-3).abs() < 1e-12);
+        let mut last = m.displacement_std_max();
+        for k in 0..12 {
+            let t = 0.033 * f64::from(k);
+            m.observe(t, &Vector2::new(0.35, 0.0), 1e-3).unwrap();
+            let closed = m.displacement_std_max();
+            let swept = sweep(&m);
+            assert!(
+                (closed - swept).abs() < 1e-9 * closed.max(1e-9) + 1e-12,
+                "{closed} {swept}"
+            );
+            assert!(closed <= last + 1e-15);
+            last = closed;
+        }
+        // Twelve frames of 1 mm noise over two periods: a few tenths of a millimetre.
+        assert!(last > 1e-4 && last < 6e-4, "{last}");
+    }
 
     #[test]
     fn the_servo_filter_driven_by_its_inverse_follows_the_motion() {

@@ -410,6 +410,13 @@ pub struct MspController<R, G, const N: usize> {
     aim: (Vector2<f64>, f64),
     /// The aim of the last correction (the retreat returns to it).
     corrected_aim: (Vector2<f64>, f64),
+    /// While the object's motion is still being learnt before the first contact: where the
+    /// tool waits (a point in the fixed frame at a time, carried with the object like the aim).
+    hold: Option<(Vector2<f64>, f64)>,
+    /// The hold is over (or there is none): it never starts again.
+    hold_done: bool,
+    /// The capture time of the latest camera frame seen, and when it arrived, s.
+    vision_arrival: Option<(f64, f64)>,
     /// The search along the face, while one runs.
     search: Option<FaceSearch>,
     /// Searches started.
@@ -488,6 +495,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             .map(|m| HarmonicMotion::new(m, prior.target()))
             .transpose()?;
         let log = Vec::with_capacity(config.log_capacity);
+        let hold_done = config.motion.is_none_or(|m| m.observe_max_s <= 0.0);
         let mut msp = Self {
             inner,
             estimator,
@@ -517,6 +525,9 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             belief_t: 0.0,
             aim: (*prior.target(), 0.0),
             corrected_aim: (*prior.target(), 0.0),
+            hold: None,
+            hold_done,
+            vision_arrival: None,
             search: None,
             searches: 0,
             released: false,
@@ -915,6 +926,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
         }
         self.filter_force(frame);
         self.track_settling(frame);
+        self.update_hold(frame)?;
         // How long the filtered axial force has been inside (F_preload, F_max), narrowed by
         // the margin on both sides, tracked every step.
         let axial = -self.filtered_force[0];
@@ -1172,11 +1184,60 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         Ok(())
     }
 
+    /// Holds the tool where it starts, moving with the object, until the object's motion is
+    /// known ([`MotionConfig::converged_speed_std_m_s`]), the hold has lasted
+    /// [`MotionConfig::observe_max_s`], the camera has gone quiet for
+    /// [`MotionConfig::vision_gap_s`], or a contact begins; then never again. While it holds
+    /// there is no desired force: in free space (61) would otherwise lead the command
+    /// `F_d / K_d` past the target (25 mm), towards the hole.
+    fn update_hold(&mut self, frame: &SensorFrame<N, 2>) -> Result<()> {
+        if self.hold_done {
+            return Ok(());
+        }
+        let Some(motion) = &self.motion else {
+            self.hold_done = true;
+            return Ok(());
+        };
+        let config = *motion.config();
+        if self.hold.is_none() {
+            self.hold = Some((frame.x_end, frame.t));
+            self.inner.set_desired_force(Vector2::zeros())?;
+        }
+        let since = self.hold.map_or(frame.t, |(_, t)| t);
+        if let Some(v) = &frame.vision
+            && self
+                .vision_arrival
+                .is_none_or(|(capture, _)| capture != v.t_capture)
+        {
+            self.vision_arrival = Some((v.t_capture, frame.t));
+        }
+        let quiet_since = self.vision_arrival.map_or(since, |(_, at)| at);
+        let done = motion.omega() * motion.displacement_std_max() <= config.converged_speed_std_m_s
+            || frame.t - since >= config.observe_max_s
+            || frame.t - quiet_since >= config.vision_gap_s
+            || frame.f_e.norm() >= self.config.exploration.contact_on_n
+            || matches!(self.episode, Episode::Contact { .. });
+        if done {
+            self.hold = None;
+            self.hold_done = true;
+            self.inner
+                .set_desired_force(Vector2::new(-self.task.f_desired(), 0.0))?;
+        }
+        Ok(())
+    }
+
+    /// Whether the tool is waiting for the object's motion to be learnt (see
+    /// [`MotionConfig::converged_speed_std_m_s`]).
+    pub fn holding(&self) -> bool {
+        self.hold.is_some()
+    }
+
     /// Sets the inner controller's target for this period: the aim carried along with the
     /// object from its time, as a fixed target in the object's frame plus the frame's motion
-    /// now (through the servo's inverse, with `servo_feedforward`).
+    /// now (through the servo's inverse, with `servo_feedforward`); while the tool holds, the
+    /// hold's point instead.
     fn apply_aim(&mut self) -> Result<()> {
-        let (target, at) = self.aim;
+        let (target, at) = self.hold.unwrap_or(self.aim);
         self.inner.set_target(target - self.displacement(at).x)?;
         self.inner.set_target_motion(&self.motion_led)
     }

@@ -451,3 +451,87 @@ fn a_finish_needs_an_estimate_of_b_credible_against_the_initial_belief() {
         assert!(e.to_string().contains("msp.finish_gate_sigmas"), "{e}");
     }
 }
+
+/// Frames of a tool at rest at the start while the camera sees the hole move `amplitude_m`
+/// at 5 Hz along the insertion axis (1 mm of noise, 30 Hz, 33 ms late), until `until_s`;
+/// returns the time the hold ended (if it did), the largest distance the command moved from
+/// the start while holding, and the farthest it went towards the hole after.
+fn hold_on_a_moving_hole(
+    config: MspConfig,
+    amplitude_m: f64,
+    camera: bool,
+    until_s: f64,
+) -> (Option<f64>, f64, f64) {
+    use rand_distr::{Distribution, Normal};
+    let mut c = msp(config);
+    let normal = Normal::new(0.0, 1e-3).unwrap();
+    let w = core::f64::consts::TAU * 5.0;
+    let (mut ended, mut moved, mut after) = (None, 0.0f64, 0.0f64);
+    for k in 0..(until_s / DT) as usize {
+        let t = k as f64 * DT;
+        let mut f = frame(t, Vector2::zeros(), Vector2::zeros());
+        let capture = ((t - 0.033) * 30.0).floor() / 30.0;
+        if camera && capture >= 0.0 {
+            let shift = Vector2::new(amplitude_m * (w * capture).sin(), 0.0);
+            let mut features = hole().translated(&shift).to_vector();
+            let mut r = ChaCha8Rng::seed_from_u64((capture * 1e4) as u64);
+            for v in features.iter_mut() {
+                *v += normal.sample(&mut r);
+            }
+            f.vision = Some(msp_types::Vision {
+                t_capture: capture,
+                features,
+            });
+        }
+        let command = c.step(&f).unwrap();
+        let x = match command {
+            msp_types::Command::Position(x) => x,
+            other => panic!("a position servo: {other:?}"),
+        };
+        if c.holding() {
+            moved = moved.max(x.norm());
+        } else {
+            ended.get_or_insert(t);
+            after = after.max(x[0]);
+        }
+    }
+    (ended, moved, after)
+}
+
+#[test]
+fn on_a_moving_hole_the_tool_waits_for_the_motion_before_it_sets_off() {
+    let with = |observe_max_s: f64| {
+        let mut config = MspConfig {
+            motion: Some(msp_control::MotionConfig {
+                observe_max_s,
+                ..msp_control::MotionConfig::platform(5.0, 3e-3)
+            }),
+            ..MspConfig::default()
+        };
+        // The camera's noise, as the motion model weighs its frames.
+        config.estimator.vision.sigma_v_m = 1e-3;
+        config
+    };
+    // 3 mm at 5 Hz: the fit's velocity must be known to 8 mm/s, which takes a few tens of
+    // frames; meanwhile the command moves with the object (within its 3 mm) and no further
+    // (no desired force pushes it), then sets off towards the hole.
+    let (ended, moved, after) = hold_on_a_moving_hole(with(1.5), 3e-3, true, 2.0);
+    let ended = ended.expect("the hold ends");
+    assert!(ended > 0.3 && ended < 1.5, "ended at {ended} s");
+    assert!(moved < 3.5e-3, "the command moved {moved} m while holding");
+    assert!(after > 0.02, "then went {after} m towards the hole");
+    // Without a camera there is nothing to wait for: the hold ends after the 0.1 s gap.
+    let (ended, _, _) = hold_on_a_moving_hole(with(1.5), 3e-3, false, 1.0);
+    assert!((ended.unwrap() - 0.1).abs() < 2e-3, "{ended:?}");
+    // Capped: a fit that cannot converge in time (observe at most 0.2 s).
+    let (ended, _, _) = hold_on_a_moving_hole(with(0.2), 3e-3, true, 1.0);
+    assert!((ended.unwrap() - 0.2).abs() < 2e-3, "{ended:?}");
+    // Off (the paper's robot): no hold at all.
+    let (ended, _, _) = hold_on_a_moving_hole(with(0.0), 3e-3, true, 0.01);
+    assert_eq!(ended, Some(0.0));
+    // A static object has no hold either.
+    let mut c = msp(MspConfig::default());
+    c.step(&frame(0.0, Vector2::zeros(), Vector2::zeros()))
+        .unwrap();
+    assert!(!c.holding());
+}

@@ -213,11 +213,18 @@ pub fn msp_config(spec: &RunSpec) -> MspConfig {
         Sampler::Exact => SamplerKind::Exact,
     };
     // The controller is told the platform's frequency and amplitude (not its phase) and fits
-    // the motion online.
+    // the motion online; it waits for the fit before it sets off unless `observe_motion` is
+    // off.
     if spec.amplitude_mm > 0.0 {
+        let platform = MotionConfig::platform(spec.frequency_hz, spec.amplitude_mm * 1e-3);
         config.motion = Some(MotionConfig {
             direction: platform_axis(spec),
-            ..MotionConfig::platform(spec.frequency_hz, spec.amplitude_mm * 1e-3)
+            observe_max_s: if spec.observe_motion {
+                platform.observe_max_s
+            } else {
+                0.0
+            },
+            ..platform
         });
     }
     // A UR3's servoj follows its command late (by its lookahead time on a ramp, half a

@@ -356,6 +356,12 @@ pub struct RunSpec {
     /// How the hole's uncertainty is modelled.
     #[serde(default)]
     pub uncertainty: Uncertainty,
+    /// On a moving platform, the tool waits where it starts, moving with the object, until
+    /// the fitted motion is known before it sets off (`msp_control::MotionConfig::
+    /// converged_speed_std_m_s`; the default); `false` sets off at once, as the paper's robot
+    /// does.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub observe_motion: bool,
     /// Memory adjustment (16)-(35) on.
     pub mac: bool,
     /// Inertia thinking (36)-(45) on.
@@ -461,6 +467,7 @@ impl Default for RunSpec {
             start: Start::EstimatedAxis,
             placement: Placement::Target,
             uncertainty: Uncertainty::Rigid,
+            observe_motion: true,
             mac: true,
             itc: true,
             weighting: Weighting::Product,

@@ -42,6 +42,7 @@ pub(super) fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
             format!("{} mm, {} Hz", s.amplitude_mm, s.frequency_hz),
         ),
         ("MAC, ITC", format!("{}, {}", on(s.mac), on(s.itc))),
+        ("motion observed first", on(s.observe_motion).to_owned()),
         (
             "corrections on",
             match s.placement {
@@ -86,11 +87,13 @@ pub(super) fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
                 .map_or_else(|| "the setting's".to_owned(), |k| format!("{k:e} N/m")),
         ),
         (
-            "M_d, lambda",
+            "M_d, B_d, lambda",
             format!(
-                "{}, {}",
+                "{}, {}, {}",
                 s.impedance_m_d
                     .map_or_else(|| "the setting's".to_owned(), |m| format!("{m:e} kg")),
+                s.impedance_b_d
+                    .map_or_else(|| "the setting's".to_owned(), |b| format!("{b} N s/m")),
                 s.lambda
                     .map_or_else(|| "the setting's".to_owned(), |l| format!("{l} 1/s"))
             ),
