@@ -8,7 +8,7 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use msp_control::{ExplorationRecord, Trigger};
+use msp_control::{ExplorationRecord, Guarded, SafetyCounts, Trigger};
 use msp_plant::{PlantRobot, SimulateOptions, StopReason, World, simulate, simulate_observed};
 use msp_types::{Controller, Decision, FeatureVector, HoleFeatures, Robot};
 
@@ -154,6 +154,13 @@ pub struct RunResult {
     pub retreats: u64,
     /// Simulated time, s.
     pub sim_time_s: f64,
+    /// What the safety layer did (rejected frames, dropped camera readings, bounded commands,
+    /// the largest torque sent).
+    #[serde(default)]
+    pub safety: SafetyCounts,
+    /// Why the safety layer stopped the arm, if it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub safe_stop: Option<msp_control::StopReason>,
     /// The decimated trace (replica 0 of each grid point only).
     pub trace: Option<RunTrace>,
 }
@@ -327,6 +334,8 @@ fn failed(spec: &RunSpec, message: String) -> RunResult {
         explorations: Vec::new(),
         retreats: 0,
         sim_time_s: 0.0,
+        safety: SafetyCounts::default(),
+        safe_stop: None,
         trace: None,
     }
 }
@@ -370,8 +379,13 @@ pub fn run(spec: &RunSpec) -> RunResult {
 fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     spec: &RunSpec,
     mut world: World<P, N>,
-    mut controller: RunController<R, N>,
+    controller: RunController<R, N>,
 ) -> RunResult {
+    // Every method's output passes the safety layer.
+    let mut controller = match Guarded::new(controller, crate::setting::safety_limits::<N>(spec)) {
+        Ok(c) => c,
+        Err(e) => return failed(spec, format!("safety: {e}")),
+    };
     let setting = ControlSetting::of_run(spec);
     let every = ((TRACE_PERIOD_S / setting.plant_step_s).round() as u32).max(1);
     let options = SimulateOptions {
@@ -380,7 +394,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     };
     let mut obs = Observed::new(
         spec.replica == 0,
-        controller.outer().aimed_target(),
+        controller.inner().outer().aimed_target(),
         options.trace_capacity,
     );
     let outcome = simulate_observed(
@@ -388,7 +402,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         &mut controller,
         spec.duration_s,
         &options,
-        |w, c| obs.observe(w, c.outer()),
+        |w, c| obs.observe(w, c.inner().outer()),
     );
     let record = match outcome {
         Ok(r) => r,
@@ -397,7 +411,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     // The explorations of the last control step (a Finish stops the loop before the next
     // trace sample): judged against the final truth.
     obs.take_explorations(
-        controller.outer().log(),
+        controller.inner().outer().log(),
         &record.truth.features,
         record.truth.finished,
     );
@@ -405,7 +419,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     let truth = record.truth;
     let truth = &truth;
     // The controller's target at the end of the task (before the release moves it back).
-    let final_target = controller.outer().aimed_target();
+    let final_target = controller.inner().outer().aimed_target();
     // After Finish the controller releases and retracts the tool: simulated for a further
     // RELEASE_S, judged by the contact force then.
     let release = if finished {
@@ -446,6 +460,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         .map(|s| s.t)
         .or((finished && truth.finished).then_some(truth.t));
     let shape = controller
+        .inner()
         .outer()
         .belief()
         .and_then(|b| HoleFeatures::from_vector(b.mean()).ok())
@@ -497,10 +512,12 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         command_max_jump_mm: tr.max_jump_m * 1e3,
         confusion: obs.confusion,
         explorations: obs.explorations,
-        retreats: controller.outer().retreats(),
+        retreats: controller.inner().outer().retreats(),
         release_peak_force_n: release.map(|r| r.0),
         released: release.map(|r| r.1 < RELEASED_BELOW_N),
         sim_time_s: truth.t,
+        safety: controller.counts(),
+        safe_stop: controller.safe_stop().map(|s| s.reason.clone()),
         trace: obs.trace,
     }
 }

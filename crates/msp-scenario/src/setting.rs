@@ -50,7 +50,7 @@
 
 use nalgebra::Matrix4;
 
-use msp_control::{ForceLoop, ImpedanceParams, drive::INTERPOLATION_DELAY_PERIODS};
+use msp_control::{ForceLoop, ImpedanceParams, SafetyLimits, drive::INTERPOLATION_DELAY_PERIODS};
 use msp_ur3::ServojConfig;
 
 use crate::error::{Result, ScenarioError};
@@ -77,6 +77,48 @@ pub const UR3_CONTACT_STIFFNESS_N_M: f64 = 3e3;
 /// 20 Hz joint loops (`K_v dt = 0.025`) and the 3e3 N/m contact chain on an arm of a few kg;
 /// the UR3 rows at half this step agree (the convergence study of `docs/performance.md`).
 pub const UR3_PLANT_STEP_S: f64 = 1e-4;
+
+/// The UR3's joint torque limits, N m (UR's published figures: the size-2 base and shoulder,
+/// the size-1 elbow, the size-0 wrists).
+pub const UR3_TORQUE_LIMITS_N_M: [f64; 6] = [56.0, 56.0, 28.0, 12.0, 12.0, 12.0];
+
+/// The simulated planar arm's drive rating, N m per joint: above any torque its controllers
+/// command in the matrix (at most about 180 N m, in the first milliseconds on workpiece 2).
+pub const PLANAR_TORQUE_LIMIT_N_M: f64 = 1e3;
+
+/// The safety layer's limits for a run on `N` joints (msp_control::safety): the F/T sensor's
+/// 150 N range; joints within one turn either way; on the UR3 its 360 degrees/s and the end at
+/// most 1 m/s, on the simulated planar arm (no physical rating) 1e3 rad/s and 10 m/s; a jump
+/// factor of 2; the robot's torque limits; a 2 m workspace box about the task frame's
+/// origin; commanded positions at most 0.5 m/s and, in contact, at most as deep as the run's
+/// contact stiffness allows below `F_max`; 10 rejected frames in a row stop the arm.
+pub fn safety_limits<const N: usize>(spec: &RunSpec) -> SafetyLimits<N, 2> {
+    let s = ControlSetting::of_run(spec);
+    let ur3 = spec.robot.is_ur3();
+    SafetyLimits {
+        ft_range_n: 150.0,
+        joint_lower_rad: nalgebra::SVector::repeat(-core::f64::consts::TAU),
+        joint_upper_rad: nalgebra::SVector::repeat(core::f64::consts::TAU),
+        joint_speed_rad_s: if ur3 { core::f64::consts::TAU } else { 1e3 },
+        end_speed_m_s: if ur3 { 1.0 } else { 10.0 },
+        jump_factor: 2.0,
+        torque_n_m: nalgebra::SVector::from_fn(|i, _| {
+            if ur3 {
+                UR3_TORQUE_LIMITS_N_M[i.min(5)]
+            } else {
+                PLANAR_TORQUE_LIMIT_N_M
+            }
+        }),
+        workspace_lower_m: nalgebra::Vector2::repeat(-1.0),
+        workspace_upper_m: nalgebra::Vector2::repeat(1.0),
+        command_speed_m_s: 0.5,
+        contact_stiffness_n_m: Some(s.contact_stiffness_n_m),
+        f_max_n: 10.0,
+        max_rejected_frames: 10,
+        hold_stiffness_n_m_rad: 50.0,
+        hold_damping_n_m_s_rad: 5.0,
+    }
+}
 
 /// The resolved numbers of a [`Setting`].
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -286,14 +286,17 @@ pub fn build(results: &[RunResult]) -> Report {
         .iter()
         .filter(|r| matches!(r.status, RunStatus::Failed(_)))
         .count();
+    let stopped = results.iter().filter(|r| r.safe_stop.is_some()).count();
     let _ = writeln!(
         md,
-        "{} runs; {} failed to run. Every run is seeded: `runs.jsonl` holds each run's full \
-         spec, so any line can be re-run. Success: Finish decided while the plant's ground \
-         truth said finished (seated, preload held for the dwell), within the run's duration, \
-         with the contact force below F_max = 10 N.\n",
+        "{} runs; {} failed to run; {} ended in a safe stop of the safety layer (every \
+         method's commands pass it: msp_control::safety). Every run is seeded: `runs.jsonl` \
+         holds each run's full spec, so any line can be re-run. Success: Finish decided while \
+         the plant's ground truth said finished (seated, preload held for the dwell), within \
+         the run's duration, with the contact force below F_max = 10 N.\n",
         results.len(),
-        failed
+        failed,
+        stopped
     );
     headline(&mut md, results);
     for study in Study::ALL {
@@ -325,6 +328,24 @@ pub fn build(results: &[RunResult]) -> Report {
                 let _ = writeln!(
                     md,
                     "- `{}` #{} (seed {}): {m}",
+                    r.spec.scenario, r.spec.index, r.spec.seed
+                );
+            }
+        }
+        md.push('\n');
+    }
+    let stops: Vec<&RunResult> = results.iter().filter(|r| r.safe_stop.is_some()).collect();
+    if !stops.is_empty() {
+        md.push_str(
+            "## Runs the safety layer stopped
+
+",
+        );
+        for r in stops {
+            if let Some(reason) = &r.safe_stop {
+                let _ = writeln!(
+                    md,
+                    "- `{}` #{} (seed {}): {reason:?}",
                     r.spec.scenario, r.spec.index, r.spec.seed
                 );
             }
