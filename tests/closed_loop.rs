@@ -29,7 +29,7 @@ use msp::plant::{SimulateOptions, StopReason, WorldConfig, planar_world_at, simu
 use msp::types::{Controller, Decision, FeatureBelief, TaskSpec, feature_covariance};
 use nalgebra::Vector2;
 use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
+use rand::rngs::Xoshiro256PlusPlus;
 
 /// The plant's step, s.
 const PLANT_STEP: f64 = 50e-6;
@@ -150,9 +150,8 @@ fn insert(seed: u64, c: Conditions) -> Run {
     // The Bayesian product (the matrix's default): a camera frame counts.
     config.estimator.integration = Integration::Product;
     let task = TaskSpec::new(5.0, 7.5, 10.0).unwrap();
-    // The world's noise reads stream 0 of the seed, the particles stream 1.
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(1);
+    // The world draws its noise from ChaCha8 on the seed, the particles from xoshiro256++.
+    let rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut msp = MspController::new(inner, config, task, initial, rng).unwrap();
 
     let options = SimulateOptions {
@@ -308,7 +307,8 @@ fn over_seeds(seed0: u64, n: u64, amplitude_m: f64, frequency_hz: f64) -> f64 {
     // The target the strategy aims at, carried with the object's fitted motion, ends within
     // 1 mm of the true one in at least 95 % of the runs (the corrections compare explorations
     // in the object's frame; compared in the task frame, 12 of the 40 runs on a hole moving
-    // 3 mm at 5 Hz ended 1 mm or more off, up to 6 mm).
+    // 3 mm at 5 Hz ended 1 mm or more off, up to 6 mm, measured before the wait for the
+    // object's motion and the change of generator).
     assert!(far * 100 <= 5 * n, "{summary}");
     peak
 }

@@ -1,5 +1,7 @@
 //! One full estimator update (sample, weight, refit) at N = 256, 1000, 4096 particles, with
-//! exact and with HMC sampling: `estimate/update/exact/<n>` and `estimate/update/hmc/<n>`.
+//! exact and with HMC sampling, on the strategy's generator (xoshiro256++):
+//! `estimate/update/exact/<n>` and `estimate/update/hmc/<n>`; and at N = 1000 on ChaCha8
+//! (`estimate/update_chacha8/{exact,hmc}`), the generator before.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
@@ -9,6 +11,7 @@ use msp_estimate::{Estimator, EstimatorConfig, Measurement, SamplerKind};
 use msp_types::{FeatureBelief, FeatureVector, HoleFeatures, Wall, WallClassifier};
 use nalgebra::{Rotation2, Vector2};
 use rand::SeedableRng;
+use rand::rngs::Xoshiro256PlusPlus;
 use rand_chacha::ChaCha8Rng;
 
 fn bench_updates(c: &mut Criterion) {
@@ -37,7 +40,7 @@ fn bench_updates(c: &mut Criterion) {
             };
             config.sampler.kind = kind;
             let mut estimator = Estimator::new(config).unwrap();
-            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
             group.throughput(Throughput::Elements(n as u64));
             group.bench_with_input(BenchmarkId::from_parameter(n), &n, |bench, _| {
                 bench.iter(|| {
@@ -50,6 +53,22 @@ fn bench_updates(c: &mut Criterion) {
             });
         }
         group.finish();
+        let mut config = EstimatorConfig {
+            particles: 1000,
+            ..EstimatorConfig::default()
+        };
+        config.sampler.kind = kind;
+        let mut estimator = Estimator::new(config).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        c.bench_function(&format!("estimate/update_chacha8/{name}"), |bench| {
+            bench.iter(|| {
+                black_box(
+                    estimator
+                        .update(black_box(&prior), black_box(&m), &mut rng)
+                        .unwrap(),
+                )
+            });
+        });
     }
 }
 

@@ -183,10 +183,15 @@ mod tests {
 
     #[test]
     fn draws_are_standard_normal() {
-        let mut rng = ChaCha8Rng::seed_from_u64(42);
+        // On ChaCha8 and on xoshiro256++ (the strategy's generator).
+        standard_normal_on(&mut ChaCha8Rng::seed_from_u64(42));
+        standard_normal_on(&mut rand::rngs::Xoshiro256PlusPlus::seed_from_u64(42));
+    }
+
+    fn standard_normal_on<G: Rng>(rng: &mut G) {
         let n = 400_000;
         let mut xs = vec![0.0; n];
-        ZigguratNormal.fill(&mut rng, &mut xs);
+        ZigguratNormal.fill(rng, &mut xs);
         let mean = xs.iter().sum::<f64>() / n as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
         let m4 = xs.iter().map(|x| x.powi(4)).sum::<f64>() / n as f64;
@@ -213,7 +218,7 @@ mod tests {
         );
         // Single draws agree in distribution too (odd-length fill uses them).
         let mut odd = vec![0.0; 20_001];
-        ZigguratNormal.fill(&mut rng, &mut odd);
+        ZigguratNormal.fill(rng, &mut odd);
         let m = odd.iter().sum::<f64>() / odd.len() as f64;
         assert!(m.abs() < 4.0 / (odd.len() as f64).sqrt());
     }

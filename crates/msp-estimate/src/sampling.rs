@@ -168,8 +168,9 @@ mod tests {
         (mean, cov)
     }
 
-    /// Mean and covariance errors of `n` draws, in units of their standard errors.
-    fn quality(kind: SamplerKind, seed: u64, n: usize) -> (f64, f64, f64) {
+    /// Mean and covariance errors of `n` draws on the generator `R`, in units of their
+    /// standard errors.
+    fn quality<R: Rng + SeedableRng>(kind: SamplerKind, seed: u64, n: usize) -> (f64, f64, f64) {
         let (mean, cov) = prior();
         let l = cov.cholesky().unwrap().l();
         let cfg = SamplerConfig {
@@ -177,7 +178,7 @@ mod tests {
             ..SamplerConfig::default()
         };
         let mut out = vec![SVector::<f64, 6>::zeros(); n];
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut rng = R::seed_from_u64(seed);
         draw(&mean, &l, &cfg, &mut rng, &mut out);
         let w = vec![1.0 / n as f64; n];
         let m = weighted_mean(&out, &w);
@@ -204,10 +205,20 @@ mod tests {
 
     #[test]
     fn both_samplers_reproduce_the_prior_moments() {
-        for kind in [SamplerKind::Exact, SamplerKind::Hmc] {
-            let (m, c, ess) = quality(kind, 5, 20_000);
+        // On ChaCha8 and on xoshiro256++ (the strategy's generator), each with two seeds.
+        type Quality = fn(SamplerKind, u64, usize) -> (f64, f64, f64);
+        let runs: [(&str, Quality); 2] = [
+            ("chacha8", quality::<ChaCha8Rng>),
+            ("xoshiro256++", quality::<rand::rngs::Xoshiro256PlusPlus>),
+        ];
+        for ((generator, quality), seed, kind) in runs
+            .into_iter()
+            .flat_map(|g| [5u64, 6].map(move |s| (g, s)))
+            .flat_map(|(g, s)| [SamplerKind::Exact, SamplerKind::Hmc].map(move |k| (g, s, k)))
+        {
+            let (m, c, ess) = quality(kind, seed, 20_000);
             eprintln!(
-                "{kind:?}: worst mean error {m:.2} se, worst covariance error {c:.2} se, min ESS/n {ess:.3}"
+                "{generator} seed {seed} {kind:?}: worst mean error {m:.2} se, worst covariance error {c:.2} se, min ESS/n {ess:.3}"
             );
             // 36 covariance entries and 6 means: 4.5 standard errors bounds them all at once.
             assert!(m < 4.5, "{kind:?} mean off by {m} se");

@@ -8,7 +8,7 @@
 
 use nalgebra::{Vector2, Vector6};
 use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
+use rand::rngs::Xoshiro256PlusPlus;
 
 use msp_control::{
     ApproachConfig, CartesianController, Compliance, ControlError, CorrectionPlacement,
@@ -246,7 +246,7 @@ pub fn msp_config(spec: &RunSpec) -> MspConfig {
 /// `N` joints (the planar arm's by default).
 pub enum AnyController<R = Arm4, const N: usize = 4> {
     /// The MSP strategy (with the impedance model or without).
-    Msp(Box<MspController<R, ChaCha8Rng, N>>),
+    Msp(Box<MspController<R, Xoshiro256PlusPlus, N>>),
     /// Variable impedance towards a fixed target, no perception.
     Plain(Box<CartesianController<R, N, 2>>),
     /// Spiral search.
@@ -496,10 +496,10 @@ fn controller<P: PlantRobot<N>, R: Robot<N, 2> + Clone, const N: usize>(
             let inner = cartesian(compliance, x0, Vector2::zeros())
                 .map_err(|e| fail("controller", &e))?
                 .with_approach(guarded);
-            // The world draws its sensor noise from stream 0 of the run's seed; the particles
-            // come from stream 1, so the two never read the same numbers.
-            let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-            rng.set_stream(1);
+            // The world draws its sensor noise from ChaCha8 on the run's seed; the particles
+            // from xoshiro256++ on it (seeded through SplitMix64): another generator, so the
+            // two never read the same numbers, and four times cheaper per random word.
+            let rng = Xoshiro256PlusPlus::seed_from_u64(spec.seed);
             let msp = MspController::new(inner, msp_config(spec), task, initial, rng)
                 .map_err(|e| fail("msp", &e))?;
             AnyController::Msp(Box::new(msp))

@@ -121,7 +121,7 @@ impl Method {
                 ..defaults
             },
             Method::MspRigid => Tuned {
-                approach_speed_mm_s: 60.0,
+                approach_speed_mm_s: 45.0,
                 ..defaults
             },
             Method::VariableImpedance => Tuned {
