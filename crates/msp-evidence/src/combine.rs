@@ -22,7 +22,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 use crate::error::{EvidenceError, Result};
 use crate::focal::FocalSet;
 use crate::frame::{Frame, MAX_DENSE_SIZE};
-use crate::mass::{ConjunctiveMass, MassFunction};
+use crate::mass::{ConjunctiveMass, MAX_FOCAL_SETS, MassFunction};
 use crate::store::Store;
 use crate::transform;
 
@@ -54,6 +54,13 @@ pub struct Combination {
     /// gives the empty set (55).
     pub conflict: f64,
 }
+
+/// The most products of focal sets a pairwise combination computes (`k₁ k₂`, about half a
+/// second's work): beyond it [`EvidenceError::TooManyProducts`], before any is computed.
+/// [`Algorithm::Auto`] never goes pairwise beyond it on a frame of at most
+/// [`MAX_DENSE_SIZE`] elements (the transform is cheaper from 3 · 20 · 2^20 products on); on a
+/// larger frame every combination is pairwise.
+pub const MAX_PRODUCTS: usize = 1 << 26;
 
 /// Below this non-empty mass, [`Algorithm::Auto`] redoes a transform result pairwise.
 const PRECISION_FALLBACK: f64 = 1e-6;
@@ -242,7 +249,7 @@ fn combine_stores(
         return Ok(Store::Inline(inline(rule, x, y)));
     }
     match algorithm {
-        Algorithm::Pairwise => Ok(pairwise(rule, size, a, b)),
+        Algorithm::Pairwise => pairwise(rule, size, a, b),
         Algorithm::Transform => {
             if size > MAX_DENSE_SIZE {
                 return Err(EvidenceError::DenseLimit {
@@ -250,7 +257,7 @@ fn combine_stores(
                     max: MAX_DENSE_SIZE,
                 });
             }
-            Ok(precise_transform(rule, size, a, b))
+            precise_transform(rule, size, a, b)
         }
         Algorithm::Auto => {
             if rule == Rule::Conjunctive && !a.core().intersects(b.core()) {
@@ -260,9 +267,9 @@ fn combine_stores(
             let (ka, kb) = (a.focal_count() as f64, b.focal_count() as f64);
             let transform_cost = 3.0 * size as f64 * (1u64 << size.min(MAX_DENSE_SIZE)) as f64;
             if size <= MAX_DENSE_SIZE && ka * kb > transform_cost {
-                Ok(precise_transform(rule, size, a, b))
+                precise_transform(rule, size, a, b)
             } else {
-                Ok(pairwise(rule, size, a, b))
+                pairwise(rule, size, a, b)
             }
         }
     }
@@ -284,9 +291,18 @@ fn inline(rule: Rule, a: &[f64; 4], b: &[f64; 4]) -> [f64; 4] {
 }
 
 /// The definition: the product of every pair of focal sets, accumulated by result set.
-fn pairwise(rule: Rule, size: usize, a: &Store, b: &Store) -> Store {
+///
+/// Errors: more than [`MAX_PRODUCTS`] products (before any is computed), or a result of more
+/// than [`MAX_FOCAL_SETS`] focal sets (as soon as it grows past that).
+fn pairwise(rule: Rule, size: usize, a: &Store, b: &Store) -> Result<Store> {
     let (ka, kb) = (a.focal_count(), b.focal_count());
     let products = ka.saturating_mul(kb);
+    if products > MAX_PRODUCTS {
+        return Err(EvidenceError::TooManyProducts {
+            products,
+            max: MAX_PRODUCTS,
+        });
+    }
     if size <= MAX_DENSE_SIZE && (1usize << size) <= products.saturating_mul(4) {
         let mut table = vec![0.0; 1 << size];
         for (x, mx) in a.iter() {
@@ -294,21 +310,28 @@ fn pairwise(rule: Rule, size: usize, a: &Store, b: &Store) -> Store {
                 table[rule.apply(x, y).bits() as usize] += mx * my;
             }
         }
-        return Store::from_table(size, table);
+        return Ok(Store::from_table(size, table));
     }
     // Accumulate by result set: memory grows with the distinct results (at most 2^n and at
-    // most k₁ k₂), never with k₁ k₂ itself, which can reach 10^10 on a large frame.
+    // most k₁ k₂), never with k₁ k₂ itself, which can reach 10^10 on a large frame; and
+    // never beyond MAX_FOCAL_SETS, where the combination stops.
     let mut merged: HashMap<FocalSet, f64, BuildHasherDefault<SetHasher>> = HashMap::default();
     for (x, mx) in a.iter() {
         for (y, my) in b.iter() {
             *merged.entry(rule.apply(x, y)).or_insert(0.0) += mx * my;
+        }
+        if merged.len() > MAX_FOCAL_SETS {
+            return Err(EvidenceError::TooManyFocalSets {
+                count: merged.len(),
+                max: MAX_FOCAL_SETS,
+            });
         }
     }
     // A product of two tiny masses can underflow to 0; a store holds positive masses only.
     let mut entries: Vec<(FocalSet, f64)> =
         merged.into_iter().filter(|&(_, mass)| mass > 0.0).collect();
     entries.sort_unstable_by_key(|&(set, _)| set);
-    Store::from_sorted(size, entries)
+    Ok(Store::from_sorted(size, entries))
 }
 
 /// A hasher for bitset keys: one multiply by a 64-bit odd constant (Fibonacci hashing) and a
@@ -338,10 +361,10 @@ impl Hasher for SetHasher {
 /// [`PRECISION_FALLBACK`] of non-empty mass: the transform's absolute rounding (2^n ε per
 /// entry, see [`transform::clean`]) would then be a large part of what Dempster's
 /// normalisation divides by, or all of it (a conflict reported total that is not).
-fn precise_transform(rule: Rule, size: usize, a: &Store, b: &Store) -> Store {
+fn precise_transform(rule: Rule, size: usize, a: &Store, b: &Store) -> Result<Store> {
     let fast = through_transform(rule, size, a, b);
     if rule == Rule::Disjunctive || fast.non_empty_sum() >= PRECISION_FALLBACK {
-        fast
+        Ok(fast)
     } else {
         pairwise(rule, size, a, b)
     }
@@ -402,6 +425,52 @@ mod tests {
             }
             assert!(yager([&a, &b]).unwrap().is_vacuous());
         }
+    }
+
+    /// `Θ \ {j}` for each of the 64 elements `j`, 1/64 each: the intersection of `k` such
+    /// sources removes up to `k` elements, so their combination has sum_{1 <= i <= k} C(64, i)
+    /// focal sets (679 120 for 4 sources, 8 303 632 for 5).
+    fn all_but_one(frame: Frame) -> MassFunction {
+        let full = frame.full();
+        let sets = (0..64).map(|j| (FocalSet::from_bits(full.bits() & !(1 << j)), 1.0 / 64.0));
+        MassFunction::new(frame, sets).unwrap()
+    }
+
+    #[test]
+    fn a_combination_stops_at_max_focal_sets() {
+        let frame = Frame::new(64).unwrap();
+        let source = all_but_one(frame);
+        let start = std::time::Instant::now();
+        let four = dempster_all([&source; 4]).unwrap();
+        assert_eq!(four.mass.focal_count(), 679_120);
+        assert_eq!(four.conflict, 0.0);
+        let e = dempster_all([&source; 5]).unwrap_err();
+        assert!(
+            matches!(e, EvidenceError::TooManyFocalSets { count, max }
+                if count > MAX_FOCAL_SETS && max == MAX_FOCAL_SETS),
+            "{e:?}"
+        );
+        assert!(matches!(
+            yager([&source; 5]),
+            Err(EvidenceError::TooManyFocalSets { .. })
+        ));
+        assert!(
+            start.elapsed().as_secs_f64() < 30.0,
+            "{:?}",
+            start.elapsed()
+        );
+        // Too many products is refused before any is computed.
+        let many =
+            |n: u64| MassFunction::new(frame, (1..=n).map(|b| (set(b), 1.0 / n as f64))).unwrap();
+        let (a, b) = (many(8193), many(8192));
+        assert_eq!(
+            conjunctive(&a, &b).unwrap_err(),
+            EvidenceError::TooManyProducts {
+                products: 8193 * 8192,
+                max: MAX_PRODUCTS
+            }
+        );
+        assert!(conjunctive_with(&a, &MassFunction::vacuous(frame), Algorithm::Pairwise).is_ok());
     }
 
     #[test]
@@ -476,7 +545,7 @@ mod tests {
         // The transform alone leaves under 1e-6 of non-empty mass, with its absolute
         // rounding of 2^10 ε on each entry: the fallback's condition.
         let fast = through_transform(Rule::Conjunctive, size, a.store(), b.store());
-        let exact = pairwise(Rule::Conjunctive, size, a.store(), b.store());
+        let exact = pairwise(Rule::Conjunctive, size, a.store(), b.store()).unwrap();
         assert!(fast.non_empty_sum() < PRECISION_FALLBACK);
         // δ² times the share of pairs (T, T') that meet: 255² pairs, 3^8 - 2 · 2^8 + 1 = 6050
         // of them disjoint.

@@ -104,6 +104,25 @@ pub enum EvidenceError {
         /// The largest frame a dense table is built for.
         max: usize,
     },
+    /// A mass function, or the result of a combination, with more focal sets than
+    /// [`MAX_FOCAL_SETS`](crate::mass::MAX_FOCAL_SETS). A combination is stopped as soon as its
+    /// result grows past the limit, so `count` is a lower bound there.
+    #[error("at least {count} focal sets, beyond the limit of {max}")]
+    TooManyFocalSets {
+        /// The number of focal sets (at least).
+        count: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// A pairwise combination of more products of focal sets than
+    /// [`MAX_PRODUCTS`](crate::combine::MAX_PRODUCTS), refused before any is computed.
+    #[error("{products} products of focal sets, beyond the limit of {max}")]
+    TooManyProducts {
+        /// The product of the two sources' focal counts.
+        products: usize,
+        /// The limit.
+        max: usize,
+    },
     /// A value that must be finite was NaN or infinite.
     #[error("{field} must be finite, got {value}")]
     NotFinite {

@@ -19,6 +19,25 @@ use crate::store::{INLINE_MAX, Store, StoreIter};
 /// Masses within the tolerance are rescaled to sum to 1.
 pub const SUM_TOLERANCE: f64 = 1e-9;
 
+/// The most focal sets a mass function (a [`MassFunction`], a [`ConjunctiveMass`], the result
+/// of any combination) holds: 2^20, every subset of a frame of
+/// [`MAX_DENSE_SIZE`] elements, about 16 MB of masses. Beyond it
+/// [`EvidenceError::TooManyFocalSets`]: on a large frame the conjunctive combination of a few
+/// sources of 64 focal sets each can otherwise have billions of focal sets (minutes and
+/// gigabytes before this limit).
+pub const MAX_FOCAL_SETS: usize = 1 << MAX_DENSE_SIZE;
+
+/// [`EvidenceError::TooManyFocalSets`] when `count` exceeds [`MAX_FOCAL_SETS`].
+pub(crate) fn check_focal_count(count: usize) -> Result<()> {
+    if count > MAX_FOCAL_SETS {
+        return Err(EvidenceError::TooManyFocalSets {
+            count,
+            max: MAX_FOCAL_SETS,
+        });
+    }
+    Ok(())
+}
+
 /// A normalised basic probability assignment m: 2^Θ → [0, 1] with m(∅) = 0 and Σ m(A) = 1.
 ///
 /// ```
@@ -52,7 +71,8 @@ impl MassFunction {
     /// The mass function of the given `(set, mass)` pairs.
     ///
     /// Errors: a set outside the frame, a set listed twice, a negative or non-finite mass,
-    /// positive mass on the empty set, or masses not summing to 1 within [`SUM_TOLERANCE`].
+    /// positive mass on the empty set, masses not summing to 1 within [`SUM_TOLERANCE`], or
+    /// more than [`MAX_FOCAL_SETS`] focal sets.
     /// Zero masses are dropped; the rest are rescaled to sum to 1 exactly (to rounding).
     pub fn new<I>(frame: Frame, masses: I) -> Result<Self>
     where
@@ -91,6 +111,7 @@ impl MassFunction {
                     entries.push((set, mass));
                 }
             }
+            check_focal_count(entries.len())?;
             entries.sort_unstable_by_key(|&(set, _)| set);
             if let Some(pair) = entries.windows(2).find(|w| w[0].0 == w[1].0) {
                 return Err(EvidenceError::DuplicateSet { set: pair[0].0 });
@@ -410,6 +431,23 @@ mod tests {
                 Err(EvidenceError::NotNormalised { .. })
             ));
         }
+    }
+
+    #[test]
+    fn at_most_max_focal_sets() {
+        let frame = Frame::new(64).unwrap();
+        let masses = |n: usize| (1..=n as u64).map(move |b| (set(b), 1.0 / n as f64));
+        assert_eq!(
+            MassFunction::new(frame, masses(MAX_FOCAL_SETS + 1)),
+            Err(EvidenceError::TooManyFocalSets {
+                count: MAX_FOCAL_SETS + 1,
+                max: MAX_FOCAL_SETS
+            })
+        );
+        let at = MassFunction::new(frame, masses(MAX_FOCAL_SETS)).unwrap();
+        assert_eq!(at.focal_count(), MAX_FOCAL_SETS);
+        // Every subset of the largest dense frame fits.
+        assert_eq!(MAX_FOCAL_SETS, 1 << MAX_DENSE_SIZE);
     }
 
     #[test]

@@ -181,3 +181,76 @@ fn each_rule_of_a_case_combines_by_its_own_law() {
         .contains("dogmatic")
     );
 }
+
+/// A case on a 64-element frame of five sources, each `Θ \ {j}` for every `j` at 1/64: their
+/// combination would hold over eight million focal sets.
+fn too_large_case() -> String {
+    let names: Vec<String> = (0..64).map(|i| format!("e{i}")).collect();
+    let source: Vec<serde_json::Value> = (0..64)
+        .map(|j| {
+            let set: Vec<&String> = names
+                .iter()
+                .enumerate()
+                .filter(|&(i, _)| i != j)
+                .map(|(_, n)| n)
+                .collect();
+            serde_json::json!({"set": set, "mass": 1.0 / 64.0})
+        })
+        .collect();
+    serde_json::json!({"frame": names, "sources": vec![source; 5]}).to_string()
+}
+
+#[test]
+fn a_failing_line_is_answered_and_the_next_line_still_is() {
+    let valid = r#"{"frame": ["a","b"], "sources": [[{"set": ["a"], "mass": 0.6}, {"set": ["a","b"], "mass": 0.4}]]}"#;
+    let long = format!("{{\"frame\": [\"{}\"]}}", "x".repeat(300));
+    let input = [
+        valid.to_owned(),
+        too_large_case(),
+        valid.to_owned(),
+        "{\"frame\": [\"a\"".to_owned(),
+        r#"{"frame": ["a","b"], "sources": [[{"set": ["a"], "mass": 0.6}]]}"#.to_owned(),
+        long,
+        valid.to_owned(),
+    ]
+    .join("\n");
+    // The example's own limit reads the large case whole: it is refused for its size.
+    assert!(too_large_case().len() < case::MAX_LINE_BYTES);
+    let limit = too_large_case().len() + 10;
+    let mut out = Vec::new();
+    // A long line beyond the limit: the limit here is just above the large case's length.
+    let input = input.replace(&"x".repeat(300), &"x".repeat(limit));
+    case::answer_all(input.as_bytes(), &mut out, limit).unwrap();
+    let text = String::from_utf8(out).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 7, "{text}");
+    for i in [0, 2, 6] {
+        assert_eq!(
+            lines[i]["combined"][0]["mass"], 0.6,
+            "line {i}: {}",
+            lines[i]
+        );
+    }
+    let error = |i: usize| lines[i]["error"].as_str().unwrap_or_default().to_owned();
+    assert!(
+        error(1).contains("focal sets") && error(1).contains("1048576"),
+        "{}",
+        error(1)
+    );
+    assert!(error(3).contains("invalid case"), "{}", error(3));
+    assert!(error(4).contains("sum to 0.6"), "{}", error(4));
+    assert!(error(5).contains("longer than"), "{}", error(5));
+    // The last line without a newline, and a line of invalid UTF-8, are answered too.
+    let mut out = Vec::new();
+    case::answer_all(&b"\xff\xfe\n{}"[..], &mut out, 100).unwrap();
+    let text = String::from_utf8(out).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    assert!(
+        lines[0].contains("UTF-8") && lines[1].contains("invalid case"),
+        "{text}"
+    );
+}

@@ -1,6 +1,8 @@
-//! One line of the `combine` example: a JSON case in, a JSON result (or error) out.
+//! The `combine` example's work: a JSON case in, a JSON result (or error) out, line by line.
 //!
 //! Kept apart from `main.rs` so that `tests/combine_example.rs` can include and test it.
+
+use std::io::{self, BufRead, Write};
 
 use msp_evidence::{
     ConjunctiveMass, EvidenceError, FocalSet, MassFunction, NamedFrame, combine, rules,
@@ -76,6 +78,66 @@ struct ElementProbability {
 #[derive(Serialize)]
 struct Failure {
     error: String,
+}
+
+/// The longest input line read, bytes (16 MiB): a longer line is answered with an error and
+/// skipped without being held in memory.
+pub const MAX_LINE_BYTES: usize = 16 << 20;
+
+/// Answers every line of `input` on `output`, one line each, in order: the result, or
+/// `{"error": "..."}` for a line that fails (malformed, invalid masses, too large to combine,
+/// longer than `max_line` bytes, not UTF-8), and the next line is answered all the same.
+///
+/// # Errors
+/// Only an I/O error of `input` or `output`.
+pub fn answer_all(
+    mut input: impl BufRead,
+    mut output: impl Write,
+    max_line: usize,
+) -> io::Result<()> {
+    let mut buffer = Vec::new();
+    loop {
+        buffer.clear();
+        let limit = u64::try_from(max_line)
+            .unwrap_or(u64::MAX)
+            .saturating_add(1);
+        if io::Read::take(&mut input, limit).read_until(b'\n', &mut buffer)? == 0 {
+            break;
+        }
+        let answer = if buffer.len() > max_line && !buffer.ends_with(b"\n") {
+            skip_line(&mut input)?;
+            error_line(&format!("line longer than {max_line} bytes: skipped"))
+        } else {
+            let line = buffer.strip_suffix(b"\n").unwrap_or(&buffer);
+            let line = line.strip_suffix(b"\r").unwrap_or(line);
+            match std::str::from_utf8(line) {
+                Ok(text) => process_line(text),
+                Err(e) => error_line(&format!("line is not valid UTF-8: {e}")),
+            }
+        };
+        writeln!(output, "{answer}")?;
+    }
+    output.flush()
+}
+
+/// Reads through the end of the current line (its newline included) without keeping it.
+fn skip_line(input: &mut impl BufRead) -> io::Result<()> {
+    loop {
+        let chunk = input.fill_buf()?;
+        if chunk.is_empty() {
+            return Ok(());
+        }
+        match chunk.iter().position(|&b| b == b'\n') {
+            Some(i) => {
+                input.consume(i + 1);
+                return Ok(());
+            }
+            None => {
+                let n = chunk.len();
+                input.consume(n);
+            }
+        }
+    }
 }
 
 /// The output line for one input line: the result, or `{"error": "..."}` naming the problem.

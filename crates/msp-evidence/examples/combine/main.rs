@@ -10,37 +10,23 @@
 //! `"dubois_prade"`, `"pcr6"`, `"cautious"`; the unnormalised conjunctive and cautious rules
 //! list the empty set when they keep mass on it), the conflict (m(∅) of the sources'
 //! unnormalised conjunctive combination), belief and plausibility of every focal set of the
-//! (normalised) result and the pignistic probabilities; or `{"error": "..."}`, and the run
-//! goes on.
+//! (normalised) result and the pignistic probabilities; or `{"error": "..."}` (a malformed
+//! line, invalid masses, a combination beyond the crate's limits, a line longer than 16 MiB),
+//! and the run goes on with the next line.
 
 mod case;
 
-use std::io::{self, BufRead, BufWriter, Write};
+use std::io::{self, BufWriter};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    match run() {
+    let stdin = io::stdin().lock();
+    let out = BufWriter::new(io::stdout().lock());
+    match case::answer_all(stdin, out, case::MAX_LINE_BYTES) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("combine: {e}");
             ExitCode::FAILURE
         }
     }
-}
-
-fn run() -> io::Result<()> {
-    let mut stdin = io::stdin().lock();
-    let mut out = BufWriter::new(io::stdout().lock());
-    let mut buffer = Vec::new();
-    while stdin.read_until(b'\n', &mut buffer)? > 0 {
-        let line = buffer.strip_suffix(b"\n").unwrap_or(&buffer);
-        let line = line.strip_suffix(b"\r").unwrap_or(line);
-        let result = match std::str::from_utf8(line) {
-            Ok(text) => case::process_line(text),
-            Err(e) => case::error_line(&format!("line is not valid UTF-8: {e}")),
-        };
-        writeln!(out, "{result}")?;
-        buffer.clear();
-    }
-    out.flush()
 }
