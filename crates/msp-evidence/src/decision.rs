@@ -110,10 +110,12 @@ pub struct ForceBand {
 
 /// Configuration of the [`Decider`]; every field has a documented default.
 ///
-/// Serde reads it from TOML or JSON, a missing field taking its default; [`Decider::new`]
-/// validates it.
+/// Serde reads it from TOML or JSON, a missing field taking its default, an unknown field
+/// refused, and validates it as [`Decider::new`] does ([`DecisionConfig::validate`]): a config
+/// that deserialises is one a decider accepts, and an invalid one is an error naming the
+/// field.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(try_from = "RawDecisionConfig")]
 pub struct DecisionConfig {
     /// Finish ramp of |position error| for each axis, metres. Default two axes (insertion
     /// depth, lateral), each ν₁ = 0.5 mm and ν₂ = 1 mm: full membership within the 0.5 mm
@@ -143,6 +145,73 @@ pub struct DecisionConfig {
     /// other sure of Unfinish have κ = 0.81 with the default reliabilities. 1 disables the
     /// bound.
     pub max_conflict: f64,
+}
+
+/// The wire form of a [`DecisionConfig`], before validation.
+#[derive(Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct RawDecisionConfig {
+    position_tolerance_m: Vec<Ramp>,
+    force_magnitude_n: ForceBand,
+    force_angle_rad: Ramp,
+    features: FeatureCombination,
+    position_reliability: f64,
+    force_reliability: f64,
+    finish_threshold: f64,
+    max_conflict: f64,
+}
+
+impl Default for RawDecisionConfig {
+    fn default() -> Self {
+        let DecisionConfig {
+            position_tolerance_m,
+            force_magnitude_n,
+            force_angle_rad,
+            features,
+            position_reliability,
+            force_reliability,
+            finish_threshold,
+            max_conflict,
+        } = DecisionConfig::default();
+        RawDecisionConfig {
+            position_tolerance_m,
+            force_magnitude_n,
+            force_angle_rad,
+            features,
+            position_reliability,
+            force_reliability,
+            finish_threshold,
+            max_conflict,
+        }
+    }
+}
+
+impl TryFrom<RawDecisionConfig> for DecisionConfig {
+    type Error = EvidenceError;
+    fn try_from(r: RawDecisionConfig) -> Result<Self> {
+        let config = DecisionConfig {
+            position_tolerance_m: r.position_tolerance_m,
+            force_magnitude_n: r.force_magnitude_n,
+            force_angle_rad: r.force_angle_rad,
+            features: r.features,
+            position_reliability: r.position_reliability,
+            force_reliability: r.force_reliability,
+            finish_threshold: r.finish_threshold,
+            max_conflict: r.max_conflict,
+        };
+        config.validate()?;
+        Ok(config)
+    }
+}
+
+impl DecisionConfig {
+    /// Checks the config as [`Decider::new`] does.
+    ///
+    /// # Errors
+    /// As [`Decider::new`], naming the field and the value.
+    pub fn validate(&self) -> Result<()> {
+        Decider::new(self.clone()).map(|_| ())
+    }
 }
 
 impl Default for DecisionConfig {

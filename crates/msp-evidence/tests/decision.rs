@@ -478,6 +478,33 @@ fn configs_read_from_json_with_defaults() {
     let old = r#"{"force_magnitude_n": {"zero_below_n": 2.5, "preload_n": 5,
         "max_n": 10, "zero_above_n": 15}}"#;
     assert!(serde_json::from_str::<DecisionConfig>(old).is_err());
+    // Validated on deserialisation: an invalid value is an error naming the field.
+    for (json, field) in [
+        (r#"{"finish_threshold": 1.5}"#, "finish_threshold"),
+        (r#"{"max_conflict": -0.1}"#, "max_conflict"),
+        (r#"{"force_reliability": 2}"#, "force_reliability"),
+        (r#"{"position_tolerance_m": []}"#, "position_tolerance_m"),
+        (
+            r#"{"position_tolerance_m": [{"nu1": 0.002, "nu2": 0.001}]}"#,
+            "position_tolerance_m[0]",
+        ),
+        (
+            r#"{"force_angle_rad": {"nu1": 0.1, "nu2": 4}}"#,
+            "force_angle_rad",
+        ),
+    ] {
+        let e = serde_json::from_str::<DecisionConfig>(json)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(field), "{json}: {e}");
+    }
+    // Valid defaults round-trip.
+    let json = serde_json::to_string(&DecisionConfig::default()).unwrap();
+    assert_eq!(
+        serde_json::from_str::<DecisionConfig>(&json).unwrap(),
+        DecisionConfig::default()
+    );
+    assert!(DecisionConfig::default().validate().is_ok());
     // The assessment is a plain serde value too, for logs.
     let a = decider().decide(&AT_TARGET, SEATED).unwrap();
     let json = serde_json::to_string(&a).unwrap();

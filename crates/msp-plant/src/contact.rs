@@ -24,9 +24,10 @@ use msp_types::{Contact, Wall};
 use crate::error::{Result, non_negative, positive};
 use crate::workpiece::Region;
 
-/// Contact parameters.
+/// Contact parameters, validated on deserialisation ([`ContactConfig::validate`]; a missing
+/// field takes its default, an unknown one is refused).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(try_from = "RawContactConfig")]
 pub struct ContactConfig {
     /// Penalty stiffness `k`, N/m. The default `1e5` gives 0.1 mm of penetration at 10 N.
     pub stiffness_n_m: f64,
@@ -48,6 +49,47 @@ impl Default for ContactConfig {
             friction_coefficient: 0.3,
             stick_velocity_m_s: 1e-4,
         }
+    }
+}
+
+/// The wire form of a [`ContactConfig`], before validation.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawContactConfig {
+    stiffness_n_m: f64,
+    damping_n_s_m: f64,
+    friction_coefficient: f64,
+    stick_velocity_m_s: f64,
+}
+
+impl Default for RawContactConfig {
+    fn default() -> Self {
+        let ContactConfig {
+            stiffness_n_m,
+            damping_n_s_m,
+            friction_coefficient,
+            stick_velocity_m_s,
+        } = ContactConfig::default();
+        RawContactConfig {
+            stiffness_n_m,
+            damping_n_s_m,
+            friction_coefficient,
+            stick_velocity_m_s,
+        }
+    }
+}
+
+impl TryFrom<RawContactConfig> for ContactConfig {
+    type Error = crate::PlantError;
+    fn try_from(r: RawContactConfig) -> Result<Self> {
+        let config = ContactConfig {
+            stiffness_n_m: r.stiffness_n_m,
+            damping_n_s_m: r.damping_n_s_m,
+            friction_coefficient: r.friction_coefficient,
+            stick_velocity_m_s: r.stick_velocity_m_s,
+        };
+        config.validate()?;
+        Ok(config)
     }
 }
 
@@ -230,6 +272,30 @@ pub fn friction_force(c: &ActiveContact, cfg: &ContactConfig, v_t: f64) -> Vecto
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_config_is_validated_as_it_is_read() {
+        let json = serde_json::to_string(&ContactConfig::default()).unwrap();
+        let back: ContactConfig = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, ContactConfig::default());
+        let c: ContactConfig = serde_json::from_str(r#"{"damping_n_s_m": 20}"#).unwrap();
+        assert_eq!((c.damping_n_s_m, c.stiffness_n_m), (20.0, 1e5));
+        for (json, field) in [
+            (r#"{"stiffness_n_m": 0}"#, "contact.stiffness_n_m"),
+            (r#"{"damping_n_s_m": -1}"#, "contact.damping_n_s_m"),
+            (
+                r#"{"friction_coefficient": -0.3}"#,
+                "contact.friction_coefficient",
+            ),
+            (r#"{"stick_velocity_m_s": 0}"#, "contact.stick_velocity_m_s"),
+        ] {
+            let e = serde_json::from_str::<ContactConfig>(json)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(field), "{json}: {e}");
+        }
+        assert!(serde_json::from_str::<ContactConfig>(r#"{"mu": 0.3}"#).is_err());
+    }
     use crate::workpiece::{Workpiece, WorkpieceConfig};
     use proptest::prelude::*;
 

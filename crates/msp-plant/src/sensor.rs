@@ -326,6 +326,22 @@ impl<const N: usize> EncoderModel<N> {
     }
 }
 
+/// Checks the encoders' config but the bias length (which needs the robot's joint count).
+pub(crate) fn validate_encoders(c: &EncoderConfig) -> Result<()> {
+    non_negative(
+        "sensors.encoders.position_noise_std_rad",
+        c.position_noise_std_rad,
+    )?;
+    non_negative(
+        "sensors.encoders.velocity_noise_std_rad_s",
+        c.velocity_noise_std_rad_s,
+    )?;
+    for (i, &b) in c.position_bias_rad.iter().enumerate() {
+        finite(&format!("sensors.encoders.position_bias_rad[{i}]"), b)?;
+    }
+    Ok(())
+}
+
 /// Checks the F/T config.
 pub(crate) fn validate_force_torque(c: &ForceTorqueConfig) -> Result<()> {
     non_negative("sensors.force_torque.noise_std_n", c.noise_std_n)?;

@@ -47,7 +47,7 @@ use crate::error::{PlantError, Result, non_negative, positive};
 use crate::object::{ObjectConfig, ObjectPose};
 use crate::sensor::{
     Channel, EncoderModel, SensorsConfig, camera_reading, latency_steps, noise, period_steps,
-    validate_camera, validate_force_torque,
+    validate_camera, validate_encoders, validate_force_torque,
 };
 use crate::workpiece::{Workpiece, WorkpieceConfig};
 
@@ -153,9 +153,11 @@ impl Default for EpisodeConfig {
     }
 }
 
-/// Everything about the world but the robot. Validated by [`World::new`].
+/// Everything about the world but the robot. Validated by [`World::new`] and on
+/// deserialisation ([`WorldConfig::validate`]; a missing field takes its default, an unknown
+/// one is refused).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(try_from = "RawWorldConfig")]
 pub struct WorldConfig {
     /// Plant step, s.
     pub dt_s: f64,
@@ -196,6 +198,152 @@ impl Default for WorldConfig {
             episodes: EpisodeConfig::default(),
             servo: ServoConfig::default(),
         }
+    }
+}
+
+/// The parts of a checked [`WorldConfig`] the world is built from.
+struct Checked {
+    dt: f64,
+    workpiece: Workpiece,
+    pose: ObjectPose,
+    /// Sampling period and latency in plant steps: encoders, F/T sensor, camera.
+    periods: [(u64, u64); 3],
+}
+
+impl WorldConfig {
+    /// Checks every field but the encoders' bias length (one entry per joint, checked by
+    /// [`World::new`] against the robot).
+    ///
+    /// Deserialisation runs this check too: a config read from JSON or TOML is valid.
+    ///
+    /// # Errors
+    /// [`PlantError::InvalidConfig`] (or another variant) naming the field and the value, as
+    /// [`World::new`].
+    pub fn validate(&self) -> Result<()> {
+        self.checked().map(|_| ())
+    }
+
+    fn checked(&self) -> Result<Checked> {
+        let dt = positive("dt_s", self.dt_s)?;
+        let workpiece = Workpiece::new(&self.workpiece)?;
+        let pose = ObjectPose::new(&self.object)?;
+        self.contact.validate()?;
+        positive(
+            "finish.position_tolerance_m",
+            self.finish.position_tolerance_m,
+        )?;
+        non_negative("finish.dwell_s", self.finish.dwell_s)?;
+        non_negative(
+            "episodes.force_threshold_n",
+            self.episodes.force_threshold_n,
+        )?;
+        non_negative("episodes.min_gap_s", self.episodes.min_gap_s)?;
+        non_negative("servo.stiffness_n_m", self.servo.stiffness_n_m)?;
+        non_negative("servo.damping_n_s_m", self.servo.damping_n_s_m)?;
+        non_negative("servo.joint_damping_n_m_s", self.servo.joint_damping_n_m_s)?;
+        let s = &self.sensors;
+        validate_encoders(&s.encoders)?;
+        validate_force_torque(&s.force_torque)?;
+        validate_camera(&s.camera)?;
+        let enc_p = period_steps("sensors.encoders.rate_hz", s.encoders.rate_hz, dt)?;
+        let enc_l = latency_steps("sensors.encoders.latency_s", s.encoders.latency_s, dt)?;
+        let ft_p = period_steps("sensors.force_torque.rate_hz", s.force_torque.rate_hz, dt)?;
+        let ft_l = latency_steps(
+            "sensors.force_torque.latency_s",
+            s.force_torque.latency_s,
+            dt,
+        )?;
+        let cam_p = period_steps("sensors.camera.rate_hz", Some(s.camera.rate_hz), dt)?;
+        let cam_l = latency_steps("sensors.camera.latency_s", s.camera.latency_s, dt)?;
+        for (field, period, latency) in [
+            ("sensors.encoders.latency_s", enc_p, enc_l),
+            ("sensors.force_torque.latency_s", ft_p, ft_l),
+            ("sensors.camera.latency_s", cam_p, cam_l),
+        ] {
+            if latency / period > MAX_SAMPLES_IN_FLIGHT {
+                return Err(PlantError::InvalidConfig {
+                    field: field.into(),
+                    value: latency as f64 * dt,
+                    requirement: "too many samples in flight (latency / sampling period must \
+                                  stay below 1e5)",
+                });
+            }
+        }
+        Ok(Checked {
+            dt,
+            workpiece,
+            pose,
+            periods: [(enc_p, enc_l), (ft_p, ft_l), (cam_p, cam_l)],
+        })
+    }
+}
+
+/// The wire form of a [`WorldConfig`], before validation.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawWorldConfig {
+    dt_s: f64,
+    seed: u64,
+    workpiece: WorkpieceConfig,
+    object: ObjectConfig,
+    contact: ContactConfig,
+    sensors: SensorsConfig,
+    classifier: WallClassifier,
+    task: TaskSpec,
+    finish: FinishConfig,
+    episodes: EpisodeConfig,
+    servo: ServoConfig,
+}
+
+impl Default for RawWorldConfig {
+    fn default() -> Self {
+        let WorldConfig {
+            dt_s,
+            seed,
+            workpiece,
+            object,
+            contact,
+            sensors,
+            classifier,
+            task,
+            finish,
+            episodes,
+            servo,
+        } = WorldConfig::default();
+        RawWorldConfig {
+            dt_s,
+            seed,
+            workpiece,
+            object,
+            contact,
+            sensors,
+            classifier,
+            task,
+            finish,
+            episodes,
+            servo,
+        }
+    }
+}
+
+impl TryFrom<RawWorldConfig> for WorldConfig {
+    type Error = PlantError;
+    fn try_from(r: RawWorldConfig) -> Result<Self> {
+        let config = WorldConfig {
+            dt_s: r.dt_s,
+            seed: r.seed,
+            workpiece: r.workpiece,
+            object: r.object,
+            contact: r.contact,
+            sensors: r.sensors,
+            classifier: r.classifier,
+            task: r.task,
+            finish: r.finish,
+            episodes: r.episodes,
+            servo: r.servo,
+        };
+        config.validate()?;
+        Ok(config)
     }
 }
 
@@ -319,57 +467,16 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
     /// invalid part of `config` (non-positive `dt_s`, an impossible workpiece, a negative
     /// noise, a sensor rate above the plant rate, ...), or a non-finite `q0`.
     pub fn new(robot: R, config: &WorldConfig, q0: SVector<f64, N>) -> Result<Self> {
-        let dt = positive("dt_s", config.dt_s)?;
+        let Checked {
+            dt,
+            workpiece,
+            pose,
+            periods: [(enc_p, enc_l), (ft_p, ft_l), (cam_p, cam_l)],
+        } = config.checked()?;
         for (i, v) in q0.iter().enumerate() {
             crate::error::finite(&format!("q0[{i}]"), *v)?;
         }
-        let workpiece = Workpiece::new(&config.workpiece)?;
-        let pose = ObjectPose::new(&config.object)?;
-        config.contact.validate()?;
-        positive(
-            "finish.position_tolerance_m",
-            config.finish.position_tolerance_m,
-        )?;
-        non_negative("finish.dwell_s", config.finish.dwell_s)?;
-        non_negative(
-            "episodes.force_threshold_n",
-            config.episodes.force_threshold_n,
-        )?;
-        non_negative("episodes.min_gap_s", config.episodes.min_gap_s)?;
-        non_negative("servo.stiffness_n_m", config.servo.stiffness_n_m)?;
-        non_negative("servo.damping_n_s_m", config.servo.damping_n_s_m)?;
-        non_negative(
-            "servo.joint_damping_n_m_s",
-            config.servo.joint_damping_n_m_s,
-        )?;
-        let s = &config.sensors;
-        let encoder = EncoderModel::<N>::new(&s.encoders)?;
-        validate_force_torque(&s.force_torque)?;
-        validate_camera(&s.camera)?;
-        let enc_p = period_steps("sensors.encoders.rate_hz", s.encoders.rate_hz, dt)?;
-        let enc_l = latency_steps("sensors.encoders.latency_s", s.encoders.latency_s, dt)?;
-        let ft_p = period_steps("sensors.force_torque.rate_hz", s.force_torque.rate_hz, dt)?;
-        let ft_l = latency_steps(
-            "sensors.force_torque.latency_s",
-            s.force_torque.latency_s,
-            dt,
-        )?;
-        let cam_p = period_steps("sensors.camera.rate_hz", Some(s.camera.rate_hz), dt)?;
-        let cam_l = latency_steps("sensors.camera.latency_s", s.camera.latency_s, dt)?;
-        for (field, period, latency) in [
-            ("sensors.encoders.latency_s", enc_p, enc_l),
-            ("sensors.force_torque.latency_s", ft_p, ft_l),
-            ("sensors.camera.latency_s", cam_p, cam_l),
-        ] {
-            if latency / period > MAX_SAMPLES_IN_FLIGHT {
-                return Err(PlantError::InvalidConfig {
-                    field: field.into(),
-                    value: latency as f64 * dt,
-                    requirement: "too many samples in flight (latency / sampling period must \
-                                  stay below 1e5)",
-                });
-            }
-        }
+        let encoder = EncoderModel::<N>::new(&config.sensors.encoders)?;
         let qd0 = SVector::<f64, N>::zeros();
         let chol = Cholesky::new(robot.mass_matrix(&q0)).ok_or(PlantError::Diverged {
             t: 0.0,

@@ -649,14 +649,52 @@ fn bad_configs_give_typed_errors_naming_the_field() {
     );
     let e = World::new(arm.clone(), &quiet(), Vector4::new(f64::NAN, 0.0, 0.0, 0.0)).unwrap_err();
     assert_eq!(field_of(e), "q0[0]");
-    // From a JSON config.
-    let json = r#"{"dt_s": 1e-5, "workpiece": {"hole_top_diameter_m": 0.01}}"#;
-    let c: WorldConfig = serde_json::from_str(json).unwrap();
+    // From a JSON config: validated as it is read, the error naming the field.
+    for (json, field) in [
+        (
+            r#"{"dt_s": 1e-5, "workpiece": {"hole_top_diameter_m": 0.01}}"#,
+            "hole_top_diameter_m",
+        ),
+        (r#"{"dt_s": -1e-5}"#, "dt_s"),
+        (
+            r#"{"contact": {"stiffness_n_m": -1}}"#,
+            "contact.stiffness_n_m",
+        ),
+        (
+            r#"{"sensors": {"camera": {"dropout_probability": 2}}}"#,
+            "sensors.camera.dropout_probability",
+        ),
+        (
+            r#"{"sensors": {"encoders": {"position_noise_std_rad": -1}}}"#,
+            "sensors.encoders.position_noise_std_rad",
+        ),
+        (r#"{"finish": {"dwell_s": -1}}"#, "finish.dwell_s"),
+        (
+            r#"{"sensors": {"force_torque": {"rate_hz": 1e9}}}"#,
+            "sensors.force_torque.rate_hz",
+        ),
+    ] {
+        let e = serde_json::from_str::<WorldConfig>(json)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(field), "{json}: {e}");
+    }
+    assert!(serde_json::from_str::<WorldConfig>(r#"{"dt": 1e-5}"#).is_err());
+    assert!(serde_json::from_str::<WorldConfig>(r#"{"contact": {"k": 1}}"#).is_err());
+    // Valid defaults round-trip, and the default validates.
+    let json = serde_json::to_string(&WorldConfig::default()).unwrap();
+    assert_eq!(
+        serde_json::from_str::<WorldConfig>(&json).unwrap(),
+        WorldConfig::default()
+    );
+    WorldConfig::default().validate().unwrap();
+    // The encoders' bias length needs the robot: World::new checks it.
+    let c: WorldConfig =
+        serde_json::from_str(r#"{"sensors": {"encoders": {"position_bias_rad": [0.1]}}}"#).unwrap();
     assert_eq!(
         field_of(World::new(arm.clone(), &c, q0).unwrap_err()),
-        "hole_top_diameter_m"
+        "sensors.encoders.position_bias_rad"
     );
-    assert!(serde_json::from_str::<WorldConfig>(r#"{"dt": 1e-5}"#).is_err());
     // A non-finite command.
     let mut w = planar_world(&quiet(), 0.02).unwrap();
     let e = w
