@@ -33,6 +33,11 @@
 //! `ft_rate_hz` and `ft_latency_ms` (see
 //! [`RunSpec`] for their meaning and units). An unknown field, a bad value or an
 //! out-of-range value is an error naming the line and the field.
+//!
+//! A file's size is bounded before anything is expanded: a scenario of more than
+//! [`MAX_SCENARIO_RUNS`] runs (grid points times seeds), or a file of more than
+//! [`MAX_FILE_RUNS`], is [`ScenarioError::TooManyRuns`], naming the scenario's line, the count
+//! and the cap.
 
 use std::marker::PhantomData;
 
@@ -126,6 +131,18 @@ macro_rules! grid {
                     seed: self.seed,
                     $($field: self.$field.or_else(|| defaults.$field.clone()),)*
                 }
+            }
+
+            /// How many grid points [`Table::points`] would make: the product of the lists'
+            /// lengths, saturating (computed without expanding anything).
+            fn point_count(&self) -> u128 {
+                let mut n: u128 = 1;
+                $(
+                    if let Some(values) = &self.$field {
+                        n = n.saturating_mul(values.get_ref().0.len() as u128);
+                    }
+                )*
+                n
             }
 
             /// The grid points: every combination of the listed values, the first field
@@ -223,6 +240,16 @@ fn line_of(text: &str, at: usize) -> usize {
 /// Most seeds per grid point (the replica index must stay below the grid point's stride).
 pub const MAX_SEEDS: u32 = (1 << 20) - 1;
 
+/// Most runs one scenario may expand to (its grid points times its seeds). The default
+/// matrix's largest scenario has a few hundred runs; a scenario beyond this is refused with
+/// [`ScenarioError::TooManyRuns`] before its grid is expanded (a small file of long lists
+/// would otherwise ask for gigabytes).
+pub const MAX_SCENARIO_RUNS: u64 = 100_000;
+
+/// Most runs a whole file (or a selection of it, `--seeds` included) may expand to: about
+/// 800 times the default matrix's 1267, refused like [`MAX_SCENARIO_RUNS`] before expansion.
+pub const MAX_FILE_RUNS: u64 = 1_000_000;
+
 /// The seed of replica `replica` of grid point `point`: the same whatever the number of
 /// seeds per point, so `--seeds` only adds or drops replicas.
 fn seed_of(base: u64, point: usize, replica: u32) -> u64 {
@@ -242,6 +269,9 @@ fn name_seed(name: &str) -> u64 {
 /// # Errors
 /// [`ScenarioError::Parse`] naming the line and the field: TOML syntax, an unknown field, a
 /// value of the wrong type or out of range, a missing or repeated name.
+/// [`ScenarioError::TooManyRuns`] naming the scenario's line: a scenario of more than
+/// [`MAX_SCENARIO_RUNS`] runs, or a file of more than [`MAX_FILE_RUNS`], counted before
+/// anything is expanded.
 pub fn parse(text: &str, file: &str) -> Result<Vec<Scenario>> {
     let parse_error = |message: String| ScenarioError::Parse {
         file: file.to_owned(),
@@ -269,6 +299,7 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<Scenario>> {
         }
     }
     let mut out: Vec<Scenario> = Vec::new();
+    let mut file_runs: u128 = 0;
     for table in parsed.scenario {
         let at = line_of(text, table.span().start);
         let table = table.into_inner().over(&defaults);
@@ -297,6 +328,29 @@ pub fn parse(text: &str, file: &str) -> Result<Vec<Scenario>> {
             return Err(parse_error(format!(
                 "line {line}: field `seeds`: must be in 1..={MAX_SEEDS}"
             )));
+        }
+        // The run count first, from the lists' lengths: a huge grid is refused before any
+        // of it is built.
+        let runs = table.point_count().saturating_mul(u128::from(seeds));
+        file_runs = file_runs.saturating_add(runs);
+        for (what, count, cap) in [
+            (
+                "its grid points times its seeds make",
+                runs,
+                MAX_SCENARIO_RUNS,
+            ),
+            ("the file's runs up to it number", file_runs, MAX_FILE_RUNS),
+        ] {
+            if count > u128::from(cap) {
+                return Err(ScenarioError::TooManyRuns {
+                    file: file.to_owned(),
+                    line: at,
+                    scenario: name.clone(),
+                    what,
+                    runs: count,
+                    cap,
+                });
+            }
         }
         let base_seed = table
             .seed
@@ -373,7 +427,8 @@ pub fn parse_shard(text: &str) -> Result<(usize, usize)> {
 /// The runs of `scenarios` that `selection` keeps, in matrix order.
 ///
 /// # Errors
-/// [`ScenarioError::Usage`] when the filter keeps nothing.
+/// [`ScenarioError::Usage`] when the filter keeps nothing, or when `--seeds` would make more
+/// than [`MAX_FILE_RUNS`] runs (counted before they are made).
 pub fn select(scenarios: &[Scenario], selection: &Selection) -> Result<Vec<RunSpec>> {
     let kept: Vec<&Scenario> = scenarios
         .iter()
@@ -398,6 +453,22 @@ pub fn select(scenarios: &[Scenario], selection: &Selection) -> Result<Vec<RunSp
         return Err(ScenarioError::Usage(format!(
             "--seeds must be in 1..={MAX_SEEDS}, got {n}"
         )));
+    }
+    if let Some(n) = selection.seeds {
+        let points: u64 = kept
+            .iter()
+            .map(|s| {
+                let per = s.runs.iter().map(|r| r.replica).max().map_or(1, |m| m + 1);
+                s.runs.len().div_ceil(per as usize) as u64
+            })
+            .sum();
+        let total = points.saturating_mul(u64::from(n));
+        if total > MAX_FILE_RUNS {
+            return Err(ScenarioError::Usage(format!(
+                "--seeds {n} makes {total} runs of {points} grid points, more than the cap of \
+                 {MAX_FILE_RUNS}"
+            )));
+        }
     }
     let mut runs = Vec::new();
     for s in kept {
@@ -554,6 +625,120 @@ duration_s = 4
         assert!(e.contains("line 3") && e.contains("seed"), "{e}");
         let e = error("[[scenario]]\nname = \"a\"\nseeds = 2000000\n");
         assert!(e.contains("line 3") && e.contains("seeds"), "{e}");
+        // The methods' overrides and the sensor noises are checked at parse time too.
+        for (field, value) in [
+            ("approach_speed_mm_s", "-5"),
+            ("vi_rate_per_s", "0"),
+            ("spiral_pitch_mm", "[1, 50]"),
+            ("ft_noise_n", "1e9"),
+            ("vision_noise_mm", "1e9"),
+        ] {
+            let e = error(&format!(
+                "[[scenario]]\nname = \"a\"\nmethod = \"spiral\"\n\n{field} = {value}\n"
+            ));
+            assert!(e.contains("line 5") && e.contains(field), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_huge_grid_is_refused_before_it_is_expanded() {
+        // 8 grid fields of 10 values: 10^8 points, 400 bytes of TOML (this aborted the
+        // process with a 2 GB allocation when it was expanded).
+        let list = "[0, 1, 2, 3, 4, 5, 6, 7, 8, 9]";
+        let mut text = String::from("[defaults]\nseeds = 2\n\n[[scenario]]\nname = \"huge\"\n");
+        for field in [
+            "initial_error_mm",
+            "amplitude_mm",
+            "frequency_hz",
+            "duration_s",
+            "standoff_mm",
+            "vision_noise_mm",
+            "vision_dropout",
+            "ft_noise_n",
+        ] {
+            text.push_str(&format!("{field} = {list}\n"));
+        }
+        assert!(text.len() < 500, "{}", text.len());
+        let start = std::time::Instant::now();
+        match parse(&text, "huge.toml").unwrap_err() {
+            ScenarioError::TooManyRuns {
+                file,
+                line,
+                scenario,
+                runs,
+                cap,
+                ..
+            } => {
+                assert_eq!(
+                    (file.as_str(), line, scenario.as_str()),
+                    ("huge.toml", 4, "huge")
+                );
+                assert_eq!(runs, 2 * 10u128.pow(8));
+                assert_eq!(cap, MAX_SCENARIO_RUNS);
+            }
+            e => panic!("expected TooManyRuns, got {e}"),
+        }
+        assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
+        let e = parse(&text, "huge.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("line 4") && e.contains("200000000") && e.contains("100000"),
+            "{e}"
+        );
+        // Thirty lists of 1000 values overflow a u64: the count saturates, still refused.
+        let long = format!(
+            "[{}]",
+            (0..1000)
+                .map(|i| i.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+        let many: String = [
+            "initial_error_mm",
+            "amplitude_mm",
+            "frequency_hz",
+            "duration_s",
+        ]
+        .iter()
+        .map(|f| format!("{f} = {long}\n"))
+        .collect();
+        let text = format!("[[scenario]]\nname = \"x\"\nseeds = 1000000\n{many}");
+        assert!(matches!(
+            parse(&text, "t").unwrap_err(),
+            ScenarioError::TooManyRuns { runs, .. } if runs == 10u128.pow(18)
+        ));
+        // Scenarios each under the cap, together over the file's.
+        let half = "[[scenario]]\nname = \"NAME\"\nseeds = 100000\n";
+        let text: String = (0..11)
+            .map(|i| half.replace("NAME", &format!("s{i}")))
+            .collect();
+        match parse(&text, "t").unwrap_err() {
+            ScenarioError::TooManyRuns {
+                line,
+                scenario,
+                runs,
+                cap,
+                ..
+            } => {
+                assert_eq!((line, scenario.as_str()), (31, "s10"));
+                assert_eq!((runs, cap), (1_100_000, MAX_FILE_RUNS));
+            }
+            e => panic!("expected TooManyRuns, got {e}"),
+        }
+        // At the cap is fine (one scenario of exactly MAX_SCENARIO_RUNS... counted, not run).
+        let at_cap = "[[scenario]]\nname = \"a\"\nseeds = 100000\n";
+        assert_eq!(parse(at_cap, "t").unwrap()[0].runs.len(), 100_000);
+        // --seeds re-expands: capped the same way, before anything is made.
+        let s = parse(DEFAULT_MATRIX, "default").unwrap();
+        let e = select(
+            &s,
+            &Selection {
+                seeds: Some(MAX_SEEDS),
+                ..Selection::default()
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("--seeds") && e.contains("cap"), "{e}");
     }
 
     #[test]

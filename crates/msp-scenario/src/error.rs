@@ -11,6 +11,26 @@ pub enum ScenarioError {
         /// The parser's message, with the line and the field.
         message: String,
     },
+    /// A scenario file whose grids would expand to more runs than a cap
+    /// ([`crate::config::MAX_SCENARIO_RUNS`] per scenario, [`crate::config::MAX_FILE_RUNS`]
+    /// per file), refused before anything is expanded.
+    #[error(
+        "{file}: line {line}: scenario `{scenario}`: {what} {runs} runs, more than the cap of {cap}"
+    )]
+    TooManyRuns {
+        /// The file (or `<built-in>`).
+        file: String,
+        /// The 1-based line of the scenario's `[[scenario]]` header.
+        line: usize,
+        /// The scenario.
+        scenario: String,
+        /// What was counted: the scenario's own runs, or the file's up to it.
+        what: &'static str,
+        /// The count (saturating at `u128::MAX`).
+        runs: u128,
+        /// The cap it exceeds.
+        cap: u64,
+    },
     /// A value outside its range.
     #[error("scenario `{scenario}`: {field} = {value} is invalid: must be {rule}")]
     Invalid {

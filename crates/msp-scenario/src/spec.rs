@@ -306,8 +306,12 @@ pub enum Start {
 }
 
 /// One run, fully resolved.
+///
+/// Deserialisation validates it ([`RunSpec::validate`]): a spec read back from `runs.jsonl`
+/// (`cargo xtask merge`) with a value out of range, or an unknown field, is an error naming
+/// the field.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "RawRunSpec")]
 pub struct RunSpec {
     /// Name of the scenario the run belongs to.
     pub scenario: String,
@@ -417,6 +421,117 @@ pub struct RunSpec {
     /// convergence study of `docs/performance.md`).
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub plant_step_divisor: u32,
+}
+
+/// The wire form of a [`RunSpec`], before validation (the same fields and defaults).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRunSpec {
+    scenario: String,
+    study: Study,
+    index: u32,
+    replica: u32,
+    seed: u64,
+    method: Method,
+    setting: Setting,
+    #[serde(default)]
+    robot: RobotKind,
+    workpiece: Workpiece,
+    initial_error_mm: f64,
+    error_axis: ErrorAxis,
+    amplitude_mm: f64,
+    frequency_hz: f64,
+    duration_s: f64,
+    standoff_mm: f64,
+    #[serde(default = "yes")]
+    clear_of_occlusion: bool,
+    #[serde(default)]
+    start: Start,
+    #[serde(default)]
+    placement: Placement,
+    #[serde(default)]
+    uncertainty: Uncertainty,
+    #[serde(default = "yes")]
+    observe_motion: bool,
+    mac: bool,
+    itc: bool,
+    weighting: Weighting,
+    sampler: Sampler,
+    vision_noise_mm: f64,
+    vision_dropout: f64,
+    ft_noise_n: f64,
+    ft_bias_n: f64,
+    #[serde(default)]
+    approach_speed_mm_s: Option<f64>,
+    #[serde(default)]
+    vi_rate_per_s: Option<f64>,
+    #[serde(default)]
+    spiral_pitch_mm: Option<f64>,
+    #[serde(default)]
+    control_period_ms: Option<f64>,
+    #[serde(default)]
+    contact_stiffness_n_m: Option<f64>,
+    #[serde(default)]
+    ft_rate_hz: Option<f64>,
+    #[serde(default)]
+    ft_latency_ms: Option<f64>,
+    #[serde(default)]
+    impedance_m_d: Option<f64>,
+    #[serde(default)]
+    impedance_b_d: Option<f64>,
+    #[serde(default)]
+    lambda: Option<f64>,
+    #[serde(default = "one")]
+    plant_step_divisor: u32,
+}
+
+impl TryFrom<RawRunSpec> for RunSpec {
+    type Error = ScenarioError;
+    fn try_from(r: RawRunSpec) -> Result<Self> {
+        let spec = RunSpec {
+            scenario: r.scenario,
+            study: r.study,
+            index: r.index,
+            replica: r.replica,
+            seed: r.seed,
+            method: r.method,
+            setting: r.setting,
+            robot: r.robot,
+            workpiece: r.workpiece,
+            initial_error_mm: r.initial_error_mm,
+            error_axis: r.error_axis,
+            amplitude_mm: r.amplitude_mm,
+            frequency_hz: r.frequency_hz,
+            duration_s: r.duration_s,
+            standoff_mm: r.standoff_mm,
+            clear_of_occlusion: r.clear_of_occlusion,
+            start: r.start,
+            placement: r.placement,
+            uncertainty: r.uncertainty,
+            observe_motion: r.observe_motion,
+            mac: r.mac,
+            itc: r.itc,
+            weighting: r.weighting,
+            sampler: r.sampler,
+            vision_noise_mm: r.vision_noise_mm,
+            vision_dropout: r.vision_dropout,
+            ft_noise_n: r.ft_noise_n,
+            ft_bias_n: r.ft_bias_n,
+            approach_speed_mm_s: r.approach_speed_mm_s,
+            vi_rate_per_s: r.vi_rate_per_s,
+            spiral_pitch_mm: r.spiral_pitch_mm,
+            control_period_ms: r.control_period_ms,
+            contact_stiffness_n_m: r.contact_stiffness_n_m,
+            ft_rate_hz: r.ft_rate_hz,
+            ft_latency_ms: r.ft_latency_ms,
+            impedance_m_d: r.impedance_m_d,
+            impedance_b_d: r.impedance_b_d,
+            lambda: r.lambda,
+            plant_step_divisor: r.plant_step_divisor,
+        };
+        spec.validate()?;
+        Ok(spec)
+    }
 }
 
 fn one() -> u32 {
@@ -542,8 +657,8 @@ impl RunSpec {
         check(
             "vision_noise_mm",
             self.vision_noise_mm,
-            self.vision_noise_mm >= 0.0,
-            ">= 0",
+            (0.0..=50.0).contains(&self.vision_noise_mm),
+            "in [0, 50] mm",
         )?;
         check(
             "vision_dropout",
@@ -554,8 +669,8 @@ impl RunSpec {
         check(
             "ft_noise_n",
             self.ft_noise_n,
-            self.ft_noise_n >= 0.0,
-            ">= 0",
+            (0.0..=5.0).contains(&self.ft_noise_n),
+            "in [0, 5] N (half of F_max)",
         )?;
         check(
             "ft_bias_n",
@@ -563,6 +678,28 @@ impl RunSpec {
             self.ft_bias_n.abs() <= 5.0,
             "within +-5 N",
         )?;
+        if let Some(v) = self.approach_speed_mm_s {
+            check(
+                "approach_speed_mm_s",
+                v,
+                v > 0.0 && v <= 1000.0,
+                "in (0, 1000] mm/s",
+            )?;
+        }
+        if let Some(v) = self.vi_rate_per_s {
+            check("vi_rate_per_s", v, v > 0.0 && v <= 1e4, "in (0, 1e4] 1/s")?;
+        }
+        if let Some(v) = self.spiral_pitch_mm {
+            check("spiral_pitch_mm", v, v > 0.0 && v <= 20.0, "in (0, 20] mm")?;
+        }
+        if self.scenario.is_empty() {
+            return Err(ScenarioError::Invalid {
+                scenario: String::new(),
+                field: "scenario",
+                value: "\"\"".into(),
+                rule: "a non-empty name",
+            });
+        }
         if let Some(ms) = self.control_period_ms {
             check(
                 "control_period_ms",
@@ -678,6 +815,45 @@ mod tests {
         assert_eq!(serde_json::from_str::<RunSpec>(&j).unwrap(), ur3);
         assert!(serde_json::from_str::<RobotKind>("\"ur5\"").is_err());
         assert!(RobotKind::Ur3e.is_ur3() && !RobotKind::Planar.is_ur3());
+    }
+
+    #[test]
+    fn a_spec_read_back_is_validated_naming_the_field() {
+        let good = serde_json::to_value(RunSpec::default()).unwrap();
+        for (field, value) in [
+            ("duration_s", serde_json::json!(-1.0)),
+            ("approach_speed_mm_s", serde_json::json!(0.0)),
+            ("approach_speed_mm_s", serde_json::json!(1e6)),
+            ("vi_rate_per_s", serde_json::json!(-10.0)),
+            ("spiral_pitch_mm", serde_json::json!(100.0)),
+            ("ft_noise_n", serde_json::json!(1e9)),
+            ("vision_noise_mm", serde_json::json!(1e9)),
+            ("plant_step_divisor", serde_json::json!(0)),
+            ("standoff_mm", serde_json::json!(500.0)),
+        ] {
+            let mut v = good.clone();
+            v[field] = value.clone();
+            let e = serde_json::from_value::<RunSpec>(v)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(field), "{field} = {value}: {e}");
+        }
+        let mut v = good.clone();
+        v["speed"] = serde_json::json!(3.0);
+        let e = serde_json::from_value::<RunSpec>(v)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("speed"), "{e}");
+        // The overrides at the tuning study's values are valid.
+        for (field, value) in [
+            ("approach_speed_mm_s", 60.0),
+            ("vi_rate_per_s", 100.0),
+            ("spiral_pitch_mm", 0.5),
+        ] {
+            let mut v = good.clone();
+            v[field] = serde_json::json!(value);
+            serde_json::from_value::<RunSpec>(v).unwrap();
+        }
     }
 
     #[test]

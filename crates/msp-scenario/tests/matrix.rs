@@ -106,7 +106,18 @@ fn a_run_that_cannot_be_built_is_reported_not_lost() {
     }
     assert!(!r[0].success);
     assert!(report::build(&r).summary.contains("Runs that failed"));
-    // Its NaN metrics survive runs.jsonl (written as null, read back as NaN).
+    // A line whose spec is invalid does not read back: the spec is validated, naming the
+    // field and the line.
+    let e = from_jsonl(&to_jsonl(&r).unwrap(), "runs.jsonl")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("runs.jsonl:1") && e.contains("standoff_mm"),
+        "{e}"
+    );
+    // A failed run's NaN metrics survive runs.jsonl (written as null, read back as NaN).
+    let mut r = r;
+    r[0].spec.standoff_mm = 50.0;
     let back = from_jsonl(&to_jsonl(&r).unwrap(), "runs.jsonl").unwrap();
     assert!(back[0].peak_force_n.is_nan() && back[0].final_target_error_mm.is_nan());
     assert_eq!(back[0].status, r[0].status);
