@@ -73,7 +73,9 @@ pub const MERGE_USAGE: &str = "\
 usage: cargo xtask merge [--out DIR] RUNS...
 
   join shards' runs.jsonl (files or report directories) into one report
-  (default DIR: target/msp-report)
+  (default DIR: target/msp-report); each folder's manifest.json must show them
+  every shard of one selection (the same config, each shard once, none missing,
+  each complete; a runs.partial.jsonl may be short of runs)
 ";
 
 /// `cargo xtask convergence --help`.

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use msp_scenario::config;
+use msp_scenario::manifest::{self, Manifest};
 use msp_scenario::{report, run_many_with};
 
 use crate::cli::ScenariosArgs;
@@ -60,9 +61,23 @@ pub fn scenarios(args: &ScenariosArgs, root: &Path) -> Result<(), String> {
     };
     let parsed = config::parse(&text, &name).map_err(|e| e.to_string())?;
     let runs = config::select(&parsed, &selection).map_err(|e| e.to_string())?;
+    // The whole selection's run count, for the manifest that lets merge check the shards.
+    let total = match selection.shard {
+        None => runs.len(),
+        Some(_) => config::select(
+            &parsed,
+            &config::Selection {
+                shard: None,
+                ..selection.clone()
+            },
+        )
+        .map_err(|e| e.to_string())?
+        .len(),
+    };
+    let manifest = Manifest::new(&text, &selection, total);
     // Before any run: an unusable --out fails now, and an earlier report does not stay
     // behind looking like this batch's.
-    let partial = report::prepare(&out).map_err(|e| e.to_string())?;
+    let partial = report::prepare(&out, &manifest).map_err(|e| e.to_string())?;
     eprintln!(
         "xtask: {} runs from {name} on {threads} threads; each finished run goes to {} at once",
         runs.len(),
@@ -150,15 +165,25 @@ pub fn convergence(coarse: &Path, fine: &Path) -> Result<(), String> {
     }
 }
 
-/// `cargo xtask merge`: joins shards' runs into one report.
+/// `cargo xtask merge`: joins shards' runs into one report, after checking (by their
+/// manifests) that they are every shard of one selection, each once, complete.
 pub fn merge(out: Option<PathBuf>, inputs: &[PathBuf], root: &Path) -> Result<(), String> {
     let out = out.unwrap_or_else(|| default_out(root));
-    let mut parts = Vec::new();
-    for p in inputs {
-        parts.push(read_runs(p)?);
+    let shards = inputs
+        .iter()
+        .map(|p| manifest::read_shard(p))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
+    let (m, merged) = manifest::merge_shards(shards).map_err(|e| e.to_string())?;
+    if merged.len() < m.total_runs {
+        eprintln!(
+            "xtask: a partial log: {} of the selection's {} runs",
+            merged.len(),
+            m.total_runs
+        );
     }
-    let merged = report::merge(parts).map_err(|e| e.to_string())?;
-    write_report(&out, &merged)
+    write_report(&out, &merged)?;
+    m.write(&out).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
@@ -183,5 +208,56 @@ mod tests {
         let e = outcome(&[bad.clone(), bad]).unwrap_err();
         assert!(e.contains("every one of the 2 runs"), "{e}");
         assert!(outcome(&[]).is_ok());
+    }
+
+    #[test]
+    fn merge_checks_the_shards_by_their_manifests() {
+        let base = std::env::temp_dir().join(format!("xtask-merge-test-{}", std::process::id()));
+        std::fs::remove_dir_all(&base).ok();
+        let run = msp_scenario::run(&RunSpec {
+            duration_s: 0.01,
+            ..RunSpec::default()
+        });
+        let all: Vec<_> = (0..3)
+            .map(|index| {
+                let mut r = run.clone();
+                r.spec.index = index;
+                r
+            })
+            .collect();
+        let text = "[[scenario]]\nname = \"run\"\n";
+        let folder = |i: usize, n: usize, text: &str| {
+            let dir = base.join(format!("shard-{i}-of-{n}-{}", text.len()));
+            let selection = config::Selection {
+                shard: Some((i - 1, n)),
+                ..config::Selection::default()
+            };
+            report::prepare(&dir, &Manifest::new(text, &selection, all.len())).unwrap();
+            let runs: Vec<_> = all.iter().skip(i - 1).step_by(n).cloned().collect();
+            report::write(&dir, &runs).unwrap();
+            dir
+        };
+        let (one, two) = (folder(1, 2, text), folder(2, 2, text));
+        let out = base.join("merged");
+        merge(Some(out.clone()), &[one.clone(), two.clone()], &base).unwrap();
+        let m = Manifest::read(&out).unwrap();
+        assert_eq!((m.shard, m.shards, m.total_runs), (1, 1, 3));
+        let e = merge(Some(out.clone()), std::slice::from_ref(&one), &base).unwrap_err();
+        assert!(e.contains("shard 2 of 2 missing"), "{e}");
+        let e = merge(Some(out.clone()), &[one.clone(), one.clone()], &base).unwrap_err();
+        assert!(e.contains("given twice"), "{e}");
+        let other = folder(2, 2, "[[scenario]]\nname = \"other\"\n");
+        let e = merge(Some(out.clone()), &[one.clone(), other.clone()], &base).unwrap_err();
+        assert!(
+            e.contains(&other.display().to_string()) && e.contains("another config"),
+            "{e}"
+        );
+        // The merged folder is itself a complete shard 1 of 1: it merges into itself.
+        merge(Some(base.join("again")), std::slice::from_ref(&out), &base).unwrap();
+        assert_eq!(
+            std::fs::read(out.join("summary.md")).unwrap(),
+            std::fs::read(base.join("again").join("summary.md")).unwrap()
+        );
+        std::fs::remove_dir_all(&base).ok();
     }
 }

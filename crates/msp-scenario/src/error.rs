@@ -65,6 +65,15 @@ pub enum ScenarioError {
         #[source]
         source: std::io::Error,
     },
+    /// Inputs of a merge that are not the shards of one selection, each once, complete
+    /// (`cargo xtask merge`; see [`crate::manifest`]).
+    #[error("{folder}: {message}")]
+    Shard {
+        /// The shard's folder or file.
+        folder: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A `runs.jsonl` line that does not parse.
     #[error("{path}:{line}: {message}")]
     Record {

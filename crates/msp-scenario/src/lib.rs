@@ -10,6 +10,7 @@
 //! | [`metrics`] | collisions (2 N filter), force statistics, tracking, confusion matrix |
 //! | [`config`] | TOML scenario files: grids, seeds, filters, shards |
 //! | [`report`] | `runs.jsonl`, `summary.md`, plots; merging shards |
+//! | [`manifest`] | a report folder's `manifest.json` (the matrix's fingerprint, the shard); the checked merge of shards |
 //! | [`convergence`] | the same runs at two plant steps, compared per scenario |
 //!
 //! `cargo xtask scenarios` is the command-line front end; everything here is usable from a
@@ -41,6 +42,7 @@ pub mod build;
 pub mod config;
 pub mod convergence;
 pub mod error;
+pub mod manifest;
 pub mod metrics;
 pub mod report;
 pub mod runner;

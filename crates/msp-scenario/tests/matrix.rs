@@ -134,12 +134,18 @@ fn a_batch_leaves_every_finished_run_on_disk_and_no_stale_report() {
     std::fs::write(dir.join("runs.jsonl"), "old").unwrap();
     std::fs::write(dir.join("plots").join("old.svg"), "<svg/>").unwrap();
     std::fs::write(dir.join("notes.txt"), "mine").unwrap();
-    let log = report::prepare(&dir).unwrap();
+    let manifest = msp_scenario::manifest::Manifest::new(SMALL, &Selection::default(), 7);
+    let log = report::prepare(&dir, &manifest).unwrap();
     assert!(!dir.join("summary.md").exists() && !dir.join("runs.jsonl").exists());
     assert!(!dir.join("plots").join("old.svg").exists());
     assert!(
         dir.join("notes.txt").exists(),
         "only the report's own files go"
+    );
+    assert_eq!(
+        msp_scenario::manifest::Manifest::read(&dir).unwrap(),
+        manifest,
+        "the batch's manifest is there before any run"
     );
     // Each finished run is on disk at once, in the order runs finish, and reads back.
     let specs: Vec<RunSpec> = specs(&Selection::default()).into_iter().take(3).collect();
@@ -160,7 +166,7 @@ fn a_batch_leaves_every_finished_run_on_disk_and_no_stale_report() {
     // An --out that is a file fails before anything runs, naming it.
     let file = std::env::temp_dir().join(format!("msp-not-a-dir-{}", std::process::id()));
     std::fs::write(&file, "x").unwrap();
-    let e = report::prepare(&file).unwrap_err().to_string();
+    let e = report::prepare(&file, &manifest).unwrap_err().to_string();
     assert!(e.contains(&file.display().to_string()), "{e}");
     std::fs::remove_file(&file).ok();
 }

@@ -80,7 +80,8 @@ pub fn from_jsonl(text: &str, path: &str) -> Result<Vec<RunResult>> {
 }
 
 /// Joins several `runs.jsonl` (shards) into one set; a run present twice (same scenario and
-/// index) is an error unless both copies are identical.
+/// index) is an error unless both copies are identical. No check that the parts are the
+/// shards of one selection: [`crate::manifest::merge_shards`] makes those.
 ///
 /// # Errors
 /// [`ScenarioError::Record`] for a conflicting duplicate.
@@ -132,13 +133,14 @@ const REPORT_FILES: [&str; 3] = ["runs.jsonl", "summary.md", PARTIAL_FILE];
 
 /// Readies `dir` for a new batch before any run starts: creates it, removes an earlier
 /// report's files (its `runs.jsonl`, `summary.md`, plots and partial file), so a report that
-/// is there afterwards is this batch's, and opens the partial file, which proves the
-/// directory writable.
+/// is there afterwards is this batch's, writes the batch's `manifest` (so that even an
+/// interrupted batch's partial file can be merged), and opens the partial file, which proves
+/// the directory writable.
 ///
 /// # Errors
 /// [`ScenarioError::Io`] naming the path: `dir` is a file, its parent is missing and cannot
 /// be created, or it cannot be written.
-pub fn prepare(dir: &Path) -> Result<PartialLog> {
+pub fn prepare(dir: &Path, manifest: &crate::manifest::Manifest) -> Result<PartialLog> {
     std::fs::create_dir_all(dir).map_err(|e| ScenarioError::io(dir, e))?;
     for name in REPORT_FILES {
         let p = dir.join(name);
@@ -156,6 +158,7 @@ pub fn prepare(dir: &Path) -> Result<PartialLog> {
             }
         }
     }
+    manifest.write(dir)?;
     let path = dir.join(PARTIAL_FILE);
     let file = std::fs::File::create(&path).map_err(|e| ScenarioError::io(&path, e))?;
     Ok(PartialLog {
