@@ -27,6 +27,33 @@ pub(super) fn checks_md(md: &mut String, checks: &[Check]) {
     md.push('\n');
 }
 
+/// How many of `runs` failed to run ([`RunStatus::Failed`]).
+fn failed_count(runs: &[&RunResult]) -> usize {
+    runs.iter()
+        .filter(|r| matches!(r.status, RunStatus::Failed(_)))
+        .count()
+}
+
+/// `check` with the runs that failed to run counted against it: a claim over runs of which
+/// one failed is not reached (its metrics are NaN or empty, and would otherwise drop out of a
+/// worst case or a range), and `ours` says how many failed.
+pub(super) fn counting_failures(mut check: Check, runs: &[&RunResult]) -> Check {
+    let failed = failed_count(runs);
+    if failed > 0 {
+        let note = format!("{failed} of {} failed to run", runs.len());
+        check.ours = if check.ours == "-" {
+            note
+        } else {
+            format!("{}; {note}", check.ours)
+        };
+        check.pass = Some(false);
+    }
+    check
+}
+
+/// The paper's bound `value < limit` on every run: the worst of the runs that ran, the share
+/// within (a run that failed to run is not within), and a pass only when every run ran and
+/// is within.
 pub(super) fn bound(
     what: &str,
     paper: &str,
@@ -35,17 +62,25 @@ pub(super) fn bound(
     limit: f64,
     unit: &str,
 ) -> Check {
-    let worst = max(runs.iter().map(|r| value(r)));
-    let within = runs.iter().filter(|r| value(r) < limit).count();
-    Check {
-        what: what.into(),
-        paper: paper.into(),
-        ours: match worst {
-            Some(w) => format!("worst {w:.3} {unit}; {} within", pct(within, runs.len())),
-            None => "-".into(),
+    let ran: Vec<&RunResult> = runs
+        .iter()
+        .copied()
+        .filter(|r| !matches!(r.status, RunStatus::Failed(_)))
+        .collect();
+    let worst = max(ran.iter().map(|r| value(r)));
+    let within = ran.iter().filter(|r| value(r) < limit).count();
+    counting_failures(
+        Check {
+            what: what.into(),
+            paper: paper.into(),
+            ours: match worst {
+                Some(w) => format!("worst {w:.3} {unit}; {} within", pct(within, runs.len())),
+                None => "-".into(),
+            },
+            pass: worst.map(|w| w < limit),
         },
-        pass: worst.map(|w| w < limit),
-    }
+        runs,
+    )
 }
 
 pub(super) fn simulation(md: &mut String, runs: &[&RunResult]) {
@@ -108,26 +143,29 @@ pub(super) fn simulation(md: &mut String, runs: &[&RunResult]) {
             1.0,
             "mm",
         ),
-        Check {
-            what: "released and retracted after Finish (out of contact 0.3 s later)".into(),
-            paper: "-".into(),
-            ours: {
-                let done: Vec<_> = scaled.iter().filter_map(|r| r.released).collect();
-                let out = done.iter().filter(|r| **r).count();
-                let worst = scaled
-                    .iter()
-                    .filter_map(|r| r.release_peak_force_n)
-                    .fold(0.0, f64::max);
-                format!(
-                    "{out}/{} released; largest force while releasing {worst:.2} N",
-                    done.len()
-                )
+        counting_failures(
+            Check {
+                what: "released and retracted after Finish (out of contact 0.3 s later)".into(),
+                paper: "-".into(),
+                ours: {
+                    let done: Vec<_> = scaled.iter().filter_map(|r| r.released).collect();
+                    let out = done.iter().filter(|r| **r).count();
+                    let worst = scaled
+                        .iter()
+                        .filter_map(|r| r.release_peak_force_n)
+                        .fold(0.0, f64::max);
+                    format!(
+                        "{out}/{} released; largest force while releasing {worst:.2} N",
+                        done.len()
+                    )
+                },
+                pass: {
+                    let done: Vec<_> = scaled.iter().filter_map(|r| r.released).collect();
+                    (!done.is_empty()).then(|| done.iter().all(|r| *r))
+                },
             },
-            pass: {
-                let done: Vec<_> = scaled.iter().filter_map(|r| r.released).collect();
-                (!done.is_empty()).then(|| done.iter().all(|r| *r))
-            },
-        },
+            &scaled,
+        ),
         bound(
             "tracking of the command, |X_c - X| (ours; the inner loop)",
             "-",
@@ -206,32 +244,38 @@ pub(super) fn dynamic_checks(runs: &[&RunResult], which: &str) -> Vec<Check> {
             .fold(f64::NEG_INFINITY, f64::max),
     );
     vec![
-        Check {
-            what: format!(
-                "mean force per collision ({which}; Fig. 19's measure, beside the strict peak \
+        counting_failures(
+            Check {
+                what: format!(
+                    "mean force per collision ({which}; Fig. 19's measure, beside the strict peak \
                  below; bound: at most 10 N)"
-            ),
-            paper: "5-10 N (Fig. 19)".into(),
-            ours: if per_collision.is_empty() {
-                "-".into()
-            } else {
-                format!(
-                    "{c_lo:.2} to {c_hi:.2} N over {} collisions",
-                    per_collision.len()
-                )
+                ),
+                paper: "5-10 N (Fig. 19)".into(),
+                ours: if per_collision.is_empty() {
+                    "-".into()
+                } else {
+                    format!(
+                        "{c_lo:.2} to {c_hi:.2} N over {} collisions",
+                        per_collision.len()
+                    )
+                },
+                pass: (!per_collision.is_empty()).then_some(c_hi <= 10.0),
             },
-            pass: (!per_collision.is_empty()).then_some(c_hi <= 10.0),
-        },
-        Check {
-            what: format!("mean contact force per insertion ({which}; bound: at most 10 N)"),
-            paper: "5-10 N (Fig. 19)".into(),
-            ours: if means.is_empty() {
-                "-".into()
-            } else {
-                format!("{lo:.2} to {hi:.2} N")
+            runs,
+        ),
+        counting_failures(
+            Check {
+                what: format!("mean contact force per insertion ({which}; bound: at most 10 N)"),
+                paper: "5-10 N (Fig. 19)".into(),
+                ours: if means.is_empty() {
+                    "-".into()
+                } else {
+                    format!("{lo:.2} to {hi:.2} N")
+                },
+                pass: (!means.is_empty()).then_some(hi <= 10.0),
             },
-            pass: (!means.is_empty()).then_some(hi <= 10.0),
-        },
+            runs,
+        ),
         bound(
             &format!("collisions per insertion ({which})"),
             "<= 15 (Fig. 19)",
@@ -862,5 +906,124 @@ mod tests {
             bound("none", "-", &[], |r| r.peak_force_n, 1.0, "").pass,
             None
         );
+    }
+
+    /// A finished run of the static study at `peak` N, the other metrics well within.
+    fn static_run(peak: f64) -> RunResult {
+        let mut r = tuning_run(Method::MspImpedance, 60.0, true, true, peak);
+        r.spec.study = Study::Simulation;
+        r.final_target_error_mm = 0.05;
+        r.final_position_error_mm = 0.05;
+        r.max_target_jump_mm = 0.5;
+        r.max_target_jump_after_first_mm = 0.2;
+        r.command_max_jump_mm = 0.01;
+        r.tracking_max_mm = 0.1;
+        r.mean_contact_force_n = Some(7.0);
+        r.collisions = 1;
+        r.collision_means_n = vec![7.0];
+        r.released = Some(true);
+        r
+    }
+
+    #[test]
+    fn a_bound_is_met_only_when_every_run_ran_within_it() {
+        let passing = [static_run(6.0), static_run(9.0)];
+        let refs: Vec<&RunResult> = passing.iter().collect();
+        let c = bound("peak", "< 10 N", &refs, |r| r.peak_force_n, 10.0, "N");
+        assert_eq!(c.pass, Some(true));
+        assert!(
+            c.ours.contains("worst 9.000 N") && c.ours.contains("2/2"),
+            "{}",
+            c.ours
+        );
+        assert!(!c.ours.contains("failed"), "{}", c.ours);
+        // One run over the limit.
+        let over = [static_run(6.0), static_run(10.5)];
+        let refs: Vec<&RunResult> = over.iter().collect();
+        let c = bound("peak", "< 10 N", &refs, |r| r.peak_force_n, 10.0, "N");
+        assert_eq!(c.pass, Some(false));
+        assert!(
+            c.ours.contains("worst 10.500 N") && c.ours.contains("1/2"),
+            "{}",
+            c.ours
+        );
+        // One run that failed to run: its NaN drops out of the worst case, but it is not
+        // within, and the bound is not met.
+        let failed = crate::runner::failed_for_tests(&passing[0].spec);
+        assert!(failed.peak_force_n.is_nan());
+        let with_failed = [static_run(6.0), static_run(9.0), failed.clone()];
+        let refs: Vec<&RunResult> = with_failed.iter().collect();
+        let c = bound("peak", "< 10 N", &refs, |r| r.peak_force_n, 10.0, "N");
+        assert_eq!(c.pass, Some(false));
+        assert!(
+            c.ours.contains("worst 9.000 N")
+                && c.ours.contains("2/3")
+                && c.ours.contains("1 of 3 failed to run"),
+            "{}",
+            c.ours
+        );
+        // A metric a failed run leaves at 0 (not NaN) does not count it within either.
+        let c = bound("jump", "< 1 mm", &refs, |r| r.max_target_jump_mm, 1.0, "mm");
+        assert_eq!(failed.max_target_jump_mm, 0.0);
+        assert_eq!(c.pass, Some(false));
+        assert!(c.ours.contains("2/3"), "{}", c.ours);
+        // Every run failed: not "no runs", but not reached.
+        let all_failed = [failed.clone(), failed];
+        let refs: Vec<&RunResult> = all_failed.iter().collect();
+        let c = bound("peak", "< 10 N", &refs, |r| r.peak_force_n, 10.0, "N");
+        assert_eq!(c.pass, Some(false));
+        assert_eq!(c.ours, "2 of 2 failed to run");
+    }
+
+    #[test]
+    fn the_study_checks_count_a_failed_run_as_not_met() {
+        let verdicts = |checks: &[Check]| checks.iter().map(|c| c.pass).collect::<Vec<_>>();
+        let dynamic = |r: RunResult| {
+            let mut r = r;
+            r.spec.study = Study::Dynamic;
+            r.spec.amplitude_mm = 1.0;
+            r
+        };
+        let passing: Vec<RunResult> = [6.0, 9.0].map(|p| dynamic(static_run(p))).into();
+        let refs: Vec<&RunResult> = passing.iter().collect();
+        assert_eq!(verdicts(&dynamic_checks(&refs, "grid")), [Some(true); 4]);
+        // One run over the peak force: only the peak's check fails.
+        let mut over = passing.clone();
+        over[1].peak_force_n = 10.5;
+        let refs: Vec<&RunResult> = over.iter().collect();
+        assert_eq!(
+            verdicts(&dynamic_checks(&refs, "grid")),
+            [Some(true), Some(true), Some(true), Some(false)]
+        );
+        // A run that failed to run: every check fails and says so.
+        let mut with_failed = passing.clone();
+        with_failed.push(crate::runner::failed_for_tests(&passing[0].spec));
+        let refs: Vec<&RunResult> = with_failed.iter().collect();
+        let checks = dynamic_checks(&refs, "grid");
+        assert_eq!(verdicts(&checks), [Some(false); 4]);
+        assert!(
+            checks
+                .iter()
+                .all(|c| c.ours.contains("1 of 3 failed to run"))
+        );
+
+        // The static study's section: every row passes, then a failed run turns each bound
+        // of the scaled setting to "not reached".
+        let section = |runs: &[RunResult]| {
+            let refs: Vec<&RunResult> = runs.iter().collect();
+            let mut md = String::new();
+            simulation(&mut md, &refs);
+            md
+        };
+        let ok = section(&[static_run(6.0), static_run(9.0)]);
+        assert!(!ok.contains("not reached"), "{ok}");
+        let over = section(&[static_run(6.0), static_run(10.5)]);
+        let rows = |md: &str| md.lines().filter(|l| l.contains("**not reached**")).count();
+        assert_eq!(rows(&over), 1, "{over}");
+        assert!(over.contains("worst 10.500 N"), "{over}");
+        let failed = crate::runner::failed_for_tests(&static_run(6.0).spec);
+        let md = section(&[static_run(6.0), static_run(9.0), failed]);
+        assert_eq!(rows(&md), 8, "{md}");
+        assert!(md.contains("1 of 3 failed to run"), "{md}");
     }
 }
