@@ -81,14 +81,11 @@ impl<const N: usize, const D: usize> SafetyLimits<N, D> {
     pub fn validate(&self) -> Result<()> {
         check_config("safety.ft_range_n", self.ft_range_n, 0.0, true)?;
         for i in 0..N {
-            let (lo, hi) = (self.joint_lower_rad[i], self.joint_upper_rad[i]);
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(ControlError::Config {
-                    field: format!("safety.joint_lower_rad[{i}]"),
-                    value: lo,
-                    requirement: "must be finite and below the joint's finite upper limit",
-                });
-            }
+            check_interval(
+                format!("safety.joint_lower_rad[{i}]"),
+                self.joint_lower_rad[i],
+                self.joint_upper_rad[i],
+            )?;
             check_config(
                 &format!("safety.torque_n_m[{i}]"),
                 self.torque_n_m[i],
@@ -97,14 +94,11 @@ impl<const N: usize, const D: usize> SafetyLimits<N, D> {
             )?;
         }
         for i in 0..D {
-            let (lo, hi) = (self.workspace_lower_m[i], self.workspace_upper_m[i]);
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(ControlError::Config {
-                    field: format!("safety.workspace_lower_m[{i}]"),
-                    value: lo,
-                    requirement: "must be finite and below the box's finite upper corner",
-                });
-            }
+            check_interval(
+                format!("safety.workspace_lower_m[{i}]"),
+                self.workspace_lower_m[i],
+                self.workspace_upper_m[i],
+            )?;
         }
         check_config(
             "safety.joint_speed_rad_s",
@@ -137,6 +131,19 @@ impl<const N: usize, const D: usize> SafetyLimits<N, D> {
             false,
         )?;
         Ok(())
+    }
+}
+
+/// `lo < hi`, both finite; the error names `field` (the lower end).
+fn check_interval(field: String, lo: f64, hi: f64) -> Result<()> {
+    if lo.is_finite() && hi.is_finite() && lo < hi {
+        Ok(())
+    } else {
+        Err(ControlError::Config {
+            field,
+            value: lo,
+            requirement: "must be finite and below its finite upper end",
+        })
     }
 }
 
