@@ -530,59 +530,61 @@ pub(super) fn comparison(md: &mut String, runs: &[&RunResult]) {
         );
     }
     md.push('\n');
-    checks_md(
-        md,
-        &[
-            Check {
-                what: "MSP + impedance has the lowest contact force".into(),
-                paper: "blue lowest (Fig. 20)".into(),
-                ours: format!(
-                    "{} vs {} / {} / {} N",
-                    fmt(pi, 2),
-                    fmt(pr, 2),
-                    fmt(pv, 2),
-                    fmt(ps, 2)
-                ),
-                pass: lowest,
-            },
-            Check {
-                what: "MSP without impedance has the highest contact force".into(),
-                paper: "orange highest (Fig. 20)".into(),
-                ours: format!(
-                    "{} vs {} / {} / {} N",
-                    fmt(pr, 2),
-                    fmt(pi, 2),
-                    fmt(pv, 2),
-                    fmt(ps, 2)
-                ),
-                pass: rigid_highest_msp,
-            },
-            Check {
-                what: "MSP + impedance collides no more often than variable impedance (contact \
+    let checks: Vec<Check> = [
+        Check {
+            what: "MSP + impedance has the lowest contact force".into(),
+            paper: "blue lowest (Fig. 20)".into(),
+            ours: format!(
+                "{} vs {} / {} / {} N",
+                fmt(pi, 2),
+                fmt(pr, 2),
+                fmt(pv, 2),
+                fmt(ps, 2)
+            ),
+            pass: lowest,
+        },
+        Check {
+            what: "MSP without impedance has the highest contact force".into(),
+            paper: "orange highest (Fig. 20)".into(),
+            ours: format!(
+                "{} vs {} / {} / {} N",
+                fmt(pr, 2),
+                fmt(pi, 2),
+                fmt(pv, 2),
+                fmt(ps, 2)
+            ),
+            pass: rigid_highest_msp,
+        },
+        Check {
+            what: "MSP + impedance collides no more often than variable impedance (contact \
                        onsets above 2 N; a contact held throughout counts once)"
-                    .into(),
-                paper: "green has multiple peaks (Fig. 20)".into(),
-                ours: format!(
-                    "{} vs {}",
-                    fmt(cols(Method::MspImpedance), 1),
-                    fmt(cols(Method::VariableImpedance), 1)
-                ),
-                pass: fewer,
-            },
-            Check {
-                what: "MSP + impedance shows fewer force peaks than variable impedance (peaks \
+                .into(),
+            paper: "green has multiple peaks (Fig. 20)".into(),
+            ours: format!(
+                "{} vs {}",
+                fmt(cols(Method::MspImpedance), 1),
+                fmt(cols(Method::VariableImpedance), 1)
+            ),
+            pass: fewer,
+        },
+        Check {
+            what: "MSP + impedance shows fewer force peaks than variable impedance (peaks \
                        above 2 N, 1 N prominence)"
-                    .into(),
-                paper: "green has multiple peaks, blue none (Fig. 20)".into(),
-                ours: format!(
-                    "{} vs {}",
-                    fmt(peaks(Method::MspImpedance), 1),
-                    fmt(peaks(Method::VariableImpedance), 1)
-                ),
-                pass: fewer_peaks,
-            },
-        ],
-    );
+                .into(),
+            paper: "green has multiple peaks, blue none (Fig. 20)".into(),
+            ours: format!(
+                "{} vs {}",
+                fmt(peaks(Method::MspImpedance), 1),
+                fmt(peaks(Method::VariableImpedance), 1)
+            ),
+            pass: fewer_peaks,
+        },
+    ]
+    .into_iter()
+    // A method's run that failed to run leaves its median unknown: no comparison is met.
+    .map(|c| counting_failures(c, runs))
+    .collect();
+    checks_md(md, &checks);
 }
 
 /// Median peak forces closer than this (relative) count as equal in the tuning rule: the
@@ -722,31 +724,38 @@ pub(super) fn ablation(md: &mut String, runs: &[&RunResult]) {
     ] {
         let with = pick("corrections", &|s| on_of(s));
         let without = pick("corrections", &|s| !on_of(s));
-        checks.push(Check {
-            what: format!("{name} improves the target estimate"),
-            paper: "both improve accuracy (5.1.2)".into(),
-            ours: format!(
-                "median final target error {} mm on, {} mm off",
-                fmt(e(&with), 3),
-                fmt(e(&without), 3)
-            ),
-            pass: better(e(&with), e(&without)),
-        });
-        checks.push(Check {
-            what: format!("{name} improves the shape"),
-            paper: "Fig. 10 (MAC)".into(),
-            ours: format!(
-                "median angle error {} deg on, {} off; depth error {} mm on, {} off",
-                fmt(a(&with), 2),
-                fmt(a(&without), 2),
-                fmt(d(&with), 2),
-                fmt(d(&without), 2)
-            ),
-            pass: match (better(a(&with), a(&without)), better(d(&with), d(&without))) {
-                (Some(x), Some(y)) => Some(x && y),
-                _ => None,
+        let both: Vec<&RunResult> = with.iter().chain(&without).copied().collect();
+        checks.push(counting_failures(
+            Check {
+                what: format!("{name} improves the target estimate"),
+                paper: "both improve accuracy (5.1.2)".into(),
+                ours: format!(
+                    "median final target error {} mm on, {} mm off",
+                    fmt(e(&with), 3),
+                    fmt(e(&without), 3)
+                ),
+                pass: better(e(&with), e(&without)),
             },
-        });
+            &both,
+        ));
+        checks.push(counting_failures(
+            Check {
+                what: format!("{name} improves the shape"),
+                paper: "Fig. 10 (MAC)".into(),
+                ours: format!(
+                    "median angle error {} deg on, {} off; depth error {} mm on, {} off",
+                    fmt(a(&with), 2),
+                    fmt(a(&without), 2),
+                    fmt(d(&with), 2),
+                    fmt(d(&without), 2)
+                ),
+                pass: match (better(a(&with), a(&without)), better(d(&with), d(&without))) {
+                    (Some(x), Some(y)) => Some(x && y),
+                    _ => None,
+                },
+            },
+            &both,
+        ));
     }
     checks_md(md, &checks);
     md.push_str("Estimator variants (no paper claim; median final target error):\n\n| variant | median final target error (mm) | success |\n|---|---|---|\n");
@@ -832,6 +841,83 @@ mod tests {
         ];
         let refs: Vec<&RunResult> = undecided.iter().collect();
         assert_eq!(tuning_choice(&refs, m), Some(10.0));
+    }
+
+    #[test]
+    fn a_failed_run_leaves_the_comparison_and_the_ablation_checks_unmet() {
+        // Two runs per method that ran (MSP + impedance lowest), then one that failed.
+        let ran = |method: Method, peak: f64| {
+            let spec = RunSpec {
+                study: Study::Comparison,
+                method,
+                ..RunSpec::default()
+            };
+            let mut r = crate::runner::failed_for_tests(&spec);
+            r.status = crate::runner::RunStatus::Finished;
+            r.peak_force_n = peak;
+            r.collisions = 1;
+            r
+        };
+        let mut runs: Vec<RunResult> = Method::ALL
+            .into_iter()
+            .flat_map(|m| {
+                let peak = if m == Method::MspImpedance { 7.0 } else { 12.0 };
+                [ran(m, peak), ran(m, peak)]
+            })
+            .collect();
+        let verdicts = |runs: &[RunResult]| {
+            let refs: Vec<&RunResult> = runs.iter().collect();
+            let mut md = String::new();
+            comparison(&mut md, &refs);
+            md
+        };
+        let md = verdicts(&runs);
+        assert!(
+            md.contains("| MSP + impedance has the lowest contact force |"),
+            "{md}"
+        );
+        assert!(!md.contains("failed to run"), "{md}");
+        runs.push(crate::runner::failed_for_tests(&RunSpec {
+            study: Study::Comparison,
+            method: Method::Spiral,
+            ..RunSpec::default()
+        }));
+        let md = verdicts(&runs);
+        let lowest = md
+            .lines()
+            .find(|l| l.starts_with("| MSP + impedance has the lowest contact force"))
+            .unwrap();
+        assert!(
+            lowest.contains("1 of 9 failed to run") && lowest.contains("**not reached**"),
+            "{lowest}"
+        );
+        // The ablation: one failed run among the corrections' rows.
+        let corr = |mac: bool, failed: bool| {
+            let spec = RunSpec {
+                scenario: "ablation-corrections".into(),
+                study: Study::Ablation,
+                mac,
+                ..RunSpec::default()
+            };
+            let mut r = crate::runner::failed_for_tests(&spec);
+            if !failed {
+                r.status = crate::runner::RunStatus::Finished;
+                r.final_target_error_mm = if mac { 0.01 } else { 0.02 };
+            }
+            r
+        };
+        let ab = [corr(true, false), corr(false, false), corr(false, true)];
+        let refs: Vec<&RunResult> = ab.iter().collect();
+        let mut md = String::new();
+        ablation(&mut md, &refs);
+        let mac = md
+            .lines()
+            .find(|l| l.starts_with("| MAC improves the target estimate"))
+            .unwrap();
+        assert!(
+            mac.contains("1 of 3 failed to run") && mac.contains("**not reached**"),
+            "{mac}"
+        );
     }
 
     #[test]
