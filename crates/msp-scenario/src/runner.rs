@@ -364,6 +364,98 @@ impl<C: Controller<N, 2>, const N: usize> Controller<N, 2> for Releasing<'_, C> 
     }
 }
 
+/// The run's [`crate::spec::Fault`] injected into the frames on their way to the controller
+/// (before the safety layer): the plant is untouched, only what the controller reads.
+struct Faulty<C> {
+    inner: C,
+    fault: crate::spec::Fault,
+    /// The last F/T reading before a dropout began (held while it lasts).
+    frozen: Option<Vector2<f64>>,
+    /// Frames seen at or after the one-frame faults' time.
+    spiked: bool,
+    nan_done: bool,
+}
+
+impl<C> Faulty<C> {
+    fn new(inner: C, fault: crate::spec::Fault) -> Self {
+        Self {
+            inner,
+            fault,
+            frozen: None,
+            spiked: false,
+            nan_done: false,
+        }
+    }
+
+    fn inner(&self) -> &C {
+        &self.inner
+    }
+
+    fn corrupt<const N: usize>(&mut self, f: &mut msp_types::SensorFrame<N, 2>) {
+        use crate::spec::Fault;
+        let t = f.t;
+        let at = 1.2;
+        if self.fault.includes(Fault::FtSpike) && !self.spiked && t >= at {
+            self.spiked = true;
+            f.f_e[0] -= 60.0;
+        }
+        if self.fault.includes(Fault::FtBiasStep) && t >= 1.0 {
+            f.f_e += Vector2::repeat(0.8);
+        }
+        if self.fault.includes(Fault::FtDropout) {
+            if (at..at + 0.05).contains(&t) {
+                let held = *self.frozen.get_or_insert(f.f_e);
+                f.f_e = held;
+            } else if t < at {
+                self.frozen = None;
+            }
+        }
+        if self.fault.includes(Fault::NanReading) && !self.nan_done && t >= at {
+            self.nan_done = true;
+            f.q[0] = f64::NAN;
+        }
+        if self.fault.includes(Fault::VisionOutlier)
+            && let Some(v) = &mut f.vision
+            && (0.1..0.3).contains(&v.t_capture)
+        {
+            for i in 0..3 {
+                v.features[2 * i + 1] += 0.02;
+            }
+        }
+        if self.fault.includes(Fault::EncoderBurst) && (at..at + 0.01).contains(&t) {
+            // A deterministic burst: each joint off by up to 2 mrad, changing every frame.
+            let phase = (t * 1e5).round();
+            for i in 0..N {
+                f.q[i] += 2e-3 * (phase * (1.0 + i as f64)).sin();
+            }
+        }
+    }
+}
+
+impl<C: Controller<N, 2>, const N: usize> Controller<N, 2> for Faulty<C> {
+    type Error = C::Error;
+
+    fn step(
+        &mut self,
+        frame: &msp_types::SensorFrame<N, 2>,
+    ) -> core::result::Result<msp_types::Command<N, 2>, Self::Error> {
+        if self.fault == crate::spec::Fault::None {
+            return self.inner.step(frame);
+        }
+        let mut f = *frame;
+        self.corrupt(&mut f);
+        self.inner.step(&f)
+    }
+
+    fn period_s(&self) -> f64 {
+        self.inner.period_s()
+    }
+
+    fn decision(&self) -> Option<Decision> {
+        self.inner.decision()
+    }
+}
+
 /// Runs one spec. Never panics and never fails: a run that cannot be built or whose plant or
 /// controller fails comes back with [`RunStatus::Failed`] and its message.
 pub fn run(spec: &RunSpec) -> RunResult {
@@ -382,10 +474,12 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     controller: RunController<R, N>,
 ) -> RunResult {
     // Every method's output passes the safety layer.
-    let mut controller = match Guarded::new(controller, crate::setting::safety_limits::<N>(spec)) {
+    let guarded = match Guarded::new(controller, crate::setting::safety_limits::<N>(spec)) {
         Ok(c) => c,
         Err(e) => return failed(spec, format!("safety: {e}")),
     };
+    // The run's sensor fault, if any, reaches the controller's frames before the layer.
+    let mut controller = Faulty::new(guarded, spec.fault);
     let setting = ControlSetting::of_run(spec);
     let every = ((TRACE_PERIOD_S / setting.plant_step_s).round() as u32).max(1);
     let options = SimulateOptions {
@@ -394,7 +488,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     };
     let mut obs = Observed::new(
         spec.replica == 0,
-        controller.inner().outer().aimed_target(),
+        controller.inner().inner().outer().aimed_target(),
         options.trace_capacity,
     );
     let outcome = simulate_observed(
@@ -402,7 +496,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         &mut controller,
         spec.duration_s,
         &options,
-        |w, c| obs.observe(w, c.inner().outer()),
+        |w, c| obs.observe(w, c.inner().inner().outer()),
     );
     let record = match outcome {
         Ok(r) => r,
@@ -411,7 +505,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     // The explorations of the last control step (a Finish stops the loop before the next
     // trace sample): judged against the final truth.
     obs.take_explorations(
-        controller.inner().outer().log(),
+        controller.inner().inner().outer().log(),
         &record.truth.features,
         record.truth.finished,
     );
@@ -419,7 +513,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     let truth = record.truth;
     let truth = &truth;
     // The controller's target at the end of the task (before the release moves it back).
-    let final_target = controller.inner().outer().aimed_target();
+    let final_target = controller.inner().inner().outer().aimed_target();
     // After Finish the controller releases and retracts the tool: simulated for a further
     // RELEASE_S, judged by the contact force then.
     let release = if finished {
@@ -460,6 +554,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         .map(|s| s.t)
         .or((finished && truth.finished).then_some(truth.t));
     let shape = controller
+        .inner()
         .inner()
         .outer()
         .belief()
@@ -512,12 +607,12 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         command_max_jump_mm: tr.max_jump_m * 1e3,
         confusion: obs.confusion,
         explorations: obs.explorations,
-        retreats: controller.inner().outer().retreats(),
+        retreats: controller.inner().inner().outer().retreats(),
         release_peak_force_n: release.map(|r| r.0),
         released: release.map(|r| r.1 < RELEASED_BELOW_N),
         sim_time_s: truth.t,
-        safety: controller.counts(),
-        safe_stop: controller.safe_stop().map(|s| s.reason.clone()),
+        safety: controller.inner().counts(),
+        safe_stop: controller.inner().safe_stop().map(|s| s.reason.clone()),
         trace: obs.trace,
     }
 }
@@ -607,6 +702,63 @@ pub fn run_many_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_fault_corrupts_the_frames_it_names_and_only_those() {
+        use crate::spec::Fault;
+        use msp_types::{SensorFrame, Vision};
+        let frame = |t: f64| {
+            let mut f = SensorFrame::<4, 2>::zeroed(t);
+            f.f_e = Vector2::new(-5.0, 0.5);
+            f.vision = Some(Vision {
+                t_capture: t - 0.033,
+                features: FeatureVector::repeat(0.01),
+            });
+            f
+        };
+        let seen = |fault: Fault, times: &[f64]| -> Vec<SensorFrame<4, 2>> {
+            let mut inj = Faulty::new((), fault);
+            times
+                .iter()
+                .map(|&t| {
+                    let mut f = frame(t);
+                    inj.corrupt(&mut f);
+                    f
+                })
+                .collect()
+        };
+        let times = [0.2, 1.1, 1.2, 1.205, 1.26];
+        // None: untouched.
+        assert!(
+            seen(Fault::None, &times)
+                .iter()
+                .zip(times)
+                .all(|(f, t)| *f == frame(t))
+        );
+        // A spike on the first frame at 1.2 s only.
+        let s = seen(Fault::FtSpike, &times);
+        assert_eq!(s[2].f_e[0], -65.0);
+        assert_eq!((s[1], s[3]), (frame(1.1), frame(1.205)));
+        // A bias step from 1.0 s on.
+        let b = seen(Fault::FtBiasStep, &times);
+        assert_eq!(b[0], frame(0.2));
+        assert!(b[1..].iter().all(|f| f.f_e == Vector2::new(-4.2, 1.3)));
+        // A NaN joint reading on one frame.
+        let n = seen(Fault::NanReading, &times);
+        assert!(n[2].q[0].is_nan() && !n[3].q[0].is_nan());
+        // The camera 20 mm off laterally for captures in [0.1, 0.3) s.
+        let v = seen(Fault::VisionOutlier, &times);
+        let f = v[0].vision.unwrap().features;
+        assert!((f[1] - 0.03).abs() < 1e-12 && (f[0] - 0.01).abs() < 1e-12);
+        assert_eq!(v[1], frame(1.1));
+        // The encoder burst inside its 10 ms only.
+        let e = seen(Fault::EncoderBurst, &times);
+        assert!(e[2].q.amax() <= 2e-3 && e[3].q.amax() > 0.0 && e[3].q.amax() <= 2e-3);
+        assert_eq!(e[4], frame(1.26));
+        // All of them at once.
+        let a = seen(Fault::All, &times);
+        assert!(a[2].q[0].is_nan() && a[2].f_e[0] < -60.0);
+    }
     use msp_types::{Contact, DecisionRecord, Wall};
 
     fn record(

@@ -252,6 +252,66 @@ pub enum Weighting {
     Product,
 }
 
+/// A sensor fault injected between the plant and the controller (before the safety layer),
+/// the fault rows of the matrix: what the controller's frames carry during the fault, the
+/// plant itself untouched.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Fault {
+    /// No fault.
+    #[default]
+    None,
+    /// One frame at 1.2 s with 60 N more on the insertion axis (inside the sensor's range).
+    FtSpike,
+    /// From 1.0 s on, 0.8 N more on both axes (a bias step after the tare).
+    FtBiasStep,
+    /// From 1.2 s for 50 ms the F/T reading frozen at its last value (a stalled stream).
+    FtDropout,
+    /// One frame at 1.2 s with a NaN joint reading.
+    NanReading,
+    /// From 0.1 s to 0.3 s the camera sees the hole 20 mm off (a wrong hole pose).
+    VisionOutlier,
+    /// From 1.2 s for 10 ms each joint reading off by up to 2 mrad (an encoder burst).
+    EncoderBurst,
+    /// Every fault above in one run.
+    All,
+}
+
+impl Fault {
+    /// Every fault, [`Fault::None`] first.
+    pub const ALL: [Fault; 8] = [
+        Fault::None,
+        Fault::FtSpike,
+        Fault::FtBiasStep,
+        Fault::FtDropout,
+        Fault::NanReading,
+        Fault::VisionOutlier,
+        Fault::EncoderBurst,
+        Fault::All,
+    ];
+
+    /// Its name as written in a scenario file.
+    pub fn label(self) -> &'static str {
+        match self {
+            Fault::None => "none",
+            Fault::FtSpike => "ft_spike",
+            Fault::FtBiasStep => "ft_bias_step",
+            Fault::FtDropout => "ft_dropout",
+            Fault::NanReading => "nan_reading",
+            Fault::VisionOutlier => "vision_outlier",
+            Fault::EncoderBurst => "encoder_burst",
+            Fault::All => "all",
+        }
+    }
+
+    /// Whether this fault is (or includes) `kind`.
+    pub fn includes(self, kind: Fault) -> bool {
+        self == kind || (self == Fault::All && kind != Fault::None)
+    }
+}
+
 /// The estimator's particle sampler.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -366,6 +426,9 @@ pub struct RunSpec {
     /// does.
     #[serde(default = "yes", skip_serializing_if = "is_true")]
     pub observe_motion: bool,
+    /// A sensor fault injected into the controller's frames ([`Fault`]; none by default).
+    #[serde(default, skip_serializing_if = "is_no_fault")]
+    pub fault: Fault,
     /// Memory adjustment (16)-(35) on.
     pub mac: bool,
     /// Inertia thinking (36)-(45) on.
@@ -453,6 +516,8 @@ struct RawRunSpec {
     uncertainty: Uncertainty,
     #[serde(default = "yes")]
     observe_motion: bool,
+    #[serde(default)]
+    fault: Fault,
     mac: bool,
     itc: bool,
     weighting: Weighting,
@@ -509,6 +574,7 @@ impl TryFrom<RawRunSpec> for RunSpec {
             placement: r.placement,
             uncertainty: r.uncertainty,
             observe_motion: r.observe_motion,
+            fault: r.fault,
             mac: r.mac,
             itc: r.itc,
             weighting: r.weighting,
@@ -536,6 +602,10 @@ impl TryFrom<RawRunSpec> for RunSpec {
 
 fn one() -> u32 {
     1
+}
+
+fn is_no_fault(f: &Fault) -> bool {
+    *f == Fault::None
 }
 
 fn yes() -> bool {
@@ -583,6 +653,7 @@ impl Default for RunSpec {
             placement: Placement::Target,
             uncertainty: Uncertainty::Rigid,
             observe_motion: true,
+            fault: Fault::None,
             mac: true,
             itc: true,
             weighting: Weighting::Product,

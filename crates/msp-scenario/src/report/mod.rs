@@ -320,6 +320,7 @@ pub fn build(results: &[RunResult]) -> Report {
         }
         table(&mut md, &runs);
     }
+    faults(&mut md, results);
     let failures: Vec<&RunResult> = results
         .iter()
         .filter(|r| matches!(r.status, RunStatus::Failed(_)))

@@ -43,6 +43,7 @@ pub(super) fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
         ),
         ("MAC, ITC", format!("{}, {}", on(s.mac), on(s.itc))),
         ("motion observed first", on(s.observe_motion).to_owned()),
+        ("fault", s.fault.label().to_owned()),
         (
             "corrections on",
             match s.placement {
@@ -235,6 +236,51 @@ pub fn headline(md: &mut String, results: &[RunResult]) {
             fmt(median(runs.iter().filter_map(|r| r.time_to_finish_s)), 2),
             fmt(median(runs.iter().map(|r| r.final_target_error_mm)), 3),
             fmt(max(imp.iter().map(|r| r.peak_force_n)), 2),
+        );
+    }
+    md.push('\n');
+}
+
+/// The fault rows: per injected fault, the runs, how many decided Finish and succeeded, the
+/// safety layer's stops and rejected frames, false Finishes (must be 0), the largest torque
+/// sent, the worst peak contact force, and the runs that failed to run (must be 0).
+pub(super) fn faults(md: &mut String, results: &[RunResult]) {
+    let with: Vec<&RunResult> = results
+        .iter()
+        .filter(|r| r.spec.fault != crate::spec::Fault::None)
+        .collect();
+    if with.is_empty() {
+        return;
+    }
+    md.push_str(
+        "## Sensor faults (the controller's frames corrupted before the safety layer)\n\n\
+         | fault | runs | Finish | success | safe stops | rejected frames | false Finish | \
+         largest torque sent (N m) | peak contact force (max, N) | failed to run |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for fault in crate::spec::Fault::ALL {
+        let g: Vec<&RunResult> = with
+            .iter()
+            .copied()
+            .filter(|r| r.spec.fault == fault)
+            .collect();
+        if g.is_empty() {
+            continue;
+        }
+        let count = |p: &dyn Fn(&RunResult) -> bool| g.iter().filter(|r| p(r)).count();
+        let _ = writeln!(
+            md,
+            "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            fault.label(),
+            g.len(),
+            count(&|r| r.time_to_finish_s.is_some()),
+            pct(count(&|r| r.success), g.len()),
+            count(&|r| r.safe_stop.is_some()),
+            g.iter().map(|r| r.safety.rejected_frames).sum::<u64>(),
+            count(&|r| r.false_finish),
+            fmt(max(g.iter().map(|r| r.safety.peak_torque_n_m)), 1),
+            fmt(max(g.iter().map(|r| r.peak_force_n)), 2),
+            count(&|r| matches!(r.status, RunStatus::Failed(_))),
         );
     }
     md.push('\n');
