@@ -7,8 +7,7 @@
 //! speeds, and no jump between two frames larger than those speeds allow. A frame that fails
 //! is *rejected*: it never reaches the wrapped controller (so neither its estimator nor its
 //! impedance state sees it; its state is exactly what it would be had the frame not come), and
-//! the last command is repeated (for a torque command, re-bounded on the last accepted
-//! state). A camera reading whose features lie outside the workspace, or whose capture time is
+//! the last command, which left bounded, is repeated. A camera reading whose features lie outside the workspace, or whose capture time is
 //! not in the recent past, is dropped from an otherwise good frame. A reading beyond the F/T
 //! sensor's range is no glitch to ride out but an overload: the arm stops at once. More than
 //! [`SafetyLimits::max_rejected_frames`] rejected frames in a row stop it too, as does an
@@ -473,15 +472,8 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for G
                 return Ok(self.hold(frame, false));
             }
             self.last_rejection = Some(r);
-            // Ride it out: the last command again, re-bounded on the last accepted state.
-            return Ok(match (self.last_command, &self.last) {
-                (Some(c), Some(last)) => {
-                    let last = *last;
-                    self.bound(c, &last).unwrap_or(c)
-                }
-                (Some(c), None) => c,
-                (None, _) => self.hold(frame, false),
-            });
+            // Ride it out: the last command again (it left bounded).
+            return Ok(self.last_command.unwrap_or_else(|| self.hold(frame, false)));
         }
         self.streak = 0;
         self.counts.peak_joint_speed_rad_s =

@@ -1089,11 +1089,8 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
                 SearchStep::Entered { lateral_m } => {
                     // The mouth is under the tool: the belief's triangle moves there across
                     // the axis, and the approach resumes towards its B.
-                    let shift = lateral_m - self.belief.mean()[3];
-                    let mut mean = *self.belief.mean();
-                    for i in 0..3 {
-                        mean[2 * i + 1] += shift;
-                    }
+                    let shift = Vector2::new(0.0, lateral_m - self.belief.mean()[3]);
+                    let mean = shifted(self.belief.mean(), &shift);
                     self.belief = FeatureBelief::new(mean, *self.belief.covariance())?;
                     self.aim = (Vector2::new(mean[2], mean[3]), frame.t);
                     self.corrected_aim = self.aim;
