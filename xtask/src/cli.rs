@@ -61,6 +61,11 @@ options:
   --filter TEXT         only scenarios whose name or study contains TEXT
   --seeds N             N seeds per grid point instead of the file's
   --shard I/N           only shard I of N (1-based), for job arrays; merge the shards after
+  --shard auto/N        shard I of N with I from the scheduler: SLURM_ARRAY_TASK_ID (minus
+                        SLURM_ARRAY_TASK_MIN) of a Slurm job array, or JOB_COMPLETION_INDEX
+                        of a Kubernetes Indexed Job (both 0-based; docs/sharding.md)
+  --resume              keep the runs the --out folder already holds for this same batch
+                        (an interrupted run's) and run only the rest
   --threads N           worker threads (default: every core); results do not depend on it
   --plant-step-divisor D   every run's plant step divided by D (the convergence study of
                         docs/performance.md)
@@ -99,6 +104,8 @@ pub struct ScenariosArgs {
     pub threads: Option<usize>,
     /// The report directory (`None`: the default).
     pub out: Option<PathBuf>,
+    /// Keep the runs the report directory already holds for this batch.
+    pub resume: bool,
 }
 
 /// One task with its arguments.
@@ -158,11 +165,83 @@ fn unexpected(arg: lexopt::Arg<'_>, usage: &str) -> String {
     format!("{what}\n\n{usage}")
 }
 
-/// Parses the arguments after `cargo xtask`.
+/// Parses the arguments after `cargo xtask`, with the process's environment for
+/// `--shard auto/N`.
 ///
 /// # Errors
 /// A message naming the argument that is wrong, with the task's usage.
 pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Task, String> {
+    parse_with_env(args, &|k| std::env::var(k).ok())
+}
+
+/// The shard index (0-based) of `--shard auto/N` from the scheduler's environment (`env`
+/// looks a variable up): a Slurm job array's `SLURM_ARRAY_TASK_ID` less its
+/// `SLURM_ARRAY_TASK_MIN` (0 when unset; `--array=1-4` and `--array=0-3` alike), or a
+/// Kubernetes Indexed Job's `JOB_COMPLETION_INDEX`.
+///
+/// # Errors
+/// Neither variable set, both set, a value that is not an index, an index outside `0..n`,
+/// or a Slurm array whose `SLURM_ARRAY_TASK_COUNT` is not `n`: each named.
+pub fn auto_shard(n: usize, env: &dyn Fn(&str) -> Option<String>) -> Result<usize, String> {
+    let number = |name: &str| -> Result<Option<usize>, String> {
+        env(name)
+            .map(|v| {
+                v.trim()
+                    .parse::<usize>()
+                    .map_err(|_| format!("--shard auto/{n}: {name} is `{v}`, not an index"))
+            })
+            .transpose()
+    };
+    let slurm = number("SLURM_ARRAY_TASK_ID")?;
+    let k8s = number("JOB_COMPLETION_INDEX")?;
+    let index = match (slurm, k8s) {
+        (Some(id), None) => {
+            let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            if let Some(count) = number("SLURM_ARRAY_TASK_COUNT")?
+                && count != n
+            {
+                return Err(format!(
+                    "--shard auto/{n}: the Slurm array has {count} tasks \
+                     (SLURM_ARRAY_TASK_COUNT), not {n}"
+                ));
+            }
+            id.checked_sub(min).ok_or_else(|| {
+                format!(
+                    "--shard auto/{n}: SLURM_ARRAY_TASK_ID {id} is below \
+                     SLURM_ARRAY_TASK_MIN {min}"
+                )
+            })?
+        }
+        (None, Some(i)) => i,
+        (Some(_), Some(_)) => {
+            return Err(format!(
+                "--shard auto/{n}: both SLURM_ARRAY_TASK_ID and JOB_COMPLETION_INDEX are set; \
+                 give the shard as I/{n}"
+            ));
+        }
+        (None, None) => {
+            return Err(format!(
+                "--shard auto/{n} takes the shard from SLURM_ARRAY_TASK_ID (a Slurm job \
+                 array) or JOB_COMPLETION_INDEX (a Kubernetes Indexed Job); neither is set"
+            ));
+        }
+    };
+    if index >= n {
+        return Err(format!(
+            "--shard auto/{n}: the scheduler's index {index} (0-based) is not below {n}"
+        ));
+    }
+    Ok(index)
+}
+
+/// [`parse`] with `env` for the environment.
+///
+/// # Errors
+/// As [`parse`].
+pub fn parse_with_env(
+    args: impl IntoIterator<Item = OsString>,
+    env: &dyn Fn(&str) -> Option<String>,
+) -> Result<Task, String> {
     let mut p = lexopt::Parser::from_args(args);
     let task = match p.next().map_err(|e| e.to_string())? {
         None | Some(Long("help") | Short('h')) => return Ok(Task::Help(USAGE)),
@@ -204,7 +283,7 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Task, String> {
             Ok(Task::Bench(filter))
         }
         "scenarios" => {
-            scenarios(&mut p).map(|a| a.map_or(Task::Help(SCENARIOS_USAGE), Task::Scenarios))
+            scenarios(&mut p, env).map(|a| a.map_or(Task::Help(SCENARIOS_USAGE), Task::Scenarios))
         }
         "merge" => {
             let (mut out, mut inputs) = (None, Vec::new());
@@ -244,7 +323,10 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Task, String> {
 }
 
 /// The options of `scenarios` (`None` for `--help`).
-fn scenarios(p: &mut lexopt::Parser) -> Result<Option<ScenariosArgs>, String> {
+fn scenarios(
+    p: &mut lexopt::Parser,
+    env: &dyn Fn(&str) -> Option<String>,
+) -> Result<Option<ScenariosArgs>, String> {
     let e = |err: lexopt::Error| err.to_string();
     let mut a = ScenariosArgs {
         quick: false,
@@ -252,6 +334,7 @@ fn scenarios(p: &mut lexopt::Parser) -> Result<Option<ScenariosArgs>, String> {
         selection: Selection::default(),
         threads: None,
         out: None,
+        resume: false,
     };
     while let Some(arg) = p.next().map_err(e)? {
         match arg {
@@ -262,7 +345,15 @@ fn scenarios(p: &mut lexopt::Parser) -> Result<Option<ScenariosArgs>, String> {
             Long("seeds") => a.selection.seeds = Some(positive(p.value().map_err(e)?, "--seeds")?),
             Long("shard") => {
                 let v = text(p.value().map_err(e)?, "--shard")?;
-                a.selection.shard = Some(config::parse_shard(&v).map_err(|e| e.to_string())?);
+                a.selection.shard = Some(match v.strip_prefix("auto/") {
+                    Some(n) => {
+                        let n: usize = n.parse().ok().filter(|n| *n > 0).ok_or_else(|| {
+                            format!("--shard auto/N expects a positive N, got `{v}`")
+                        })?;
+                        (auto_shard(n, env)?, n)
+                    }
+                    None => config::parse_shard(&v).map_err(|e| e.to_string())?,
+                });
             }
             Long("threads") => a.threads = Some(positive(p.value().map_err(e)?, "--threads")?),
             Long("plant-step-divisor") => {
@@ -270,6 +361,7 @@ fn scenarios(p: &mut lexopt::Parser) -> Result<Option<ScenariosArgs>, String> {
                     Some(positive(p.value().map_err(e)?, "--plant-step-divisor")?);
             }
             Long("out") => a.out = Some(PathBuf::from(p.value().map_err(e)?)),
+            Long("resume") => a.resume = true,
             other => return Err(unexpected(other, SCENARIOS_USAGE)),
         }
     }
@@ -323,6 +415,8 @@ mod tests {
             "--threads",
             "--plant-step-divisor",
             "--out",
+            "--resume",
+            "auto/N",
         ] {
             assert!(SCENARIOS_USAGE.contains(flag), "{flag}");
         }
@@ -367,6 +461,68 @@ mod tests {
                 fine: "b".into()
             })
         );
+    }
+
+    #[test]
+    fn an_auto_shard_comes_from_the_scheduler() {
+        let with = |vars: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                vars.iter()
+                    .find(|(name, _)| *name == k)
+                    .map(|(_, v)| (*v).to_owned())
+            }
+        };
+        let shard = |args: &str, vars: &'static [(&'static str, &'static str)]| match parse_with_env(
+            args.split_whitespace().map(OsString::from),
+            &with(vars),
+        ) {
+            Ok(Task::Scenarios(a)) => Ok(a.selection.shard),
+            Ok(t) => panic!("{t:?}"),
+            Err(e) => Err(e),
+        };
+        let a = "scenarios --shard auto/4";
+        assert_eq!(shard(a, &[("JOB_COMPLETION_INDEX", "2")]), Ok(Some((2, 4))));
+        assert_eq!(shard(a, &[("SLURM_ARRAY_TASK_ID", "0")]), Ok(Some((0, 4))));
+        // `--array=1-4`: the first task is shard 1.
+        assert_eq!(
+            shard(
+                a,
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "4"),
+                    ("SLURM_ARRAY_TASK_MIN", "1"),
+                    ("SLURM_ARRAY_TASK_COUNT", "4")
+                ]
+            ),
+            Ok(Some((3, 4)))
+        );
+        for (vars, says) in [
+            (&[][..], "neither is set"),
+            (
+                &[("JOB_COMPLETION_INDEX", "4")][..],
+                "index 4 (0-based) is not below 4",
+            ),
+            (&[("JOB_COMPLETION_INDEX", "x")][..], "`x`, not an index"),
+            (
+                &[("SLURM_ARRAY_TASK_ID", "1"), ("JOB_COMPLETION_INDEX", "1")][..],
+                "both",
+            ),
+            (
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "1"),
+                    ("SLURM_ARRAY_TASK_COUNT", "3"),
+                ][..],
+                "has 3 tasks",
+            ),
+            (
+                &[("SLURM_ARRAY_TASK_ID", "0"), ("SLURM_ARRAY_TASK_MIN", "1")][..],
+                "below SLURM_ARRAY_TASK_MIN",
+            ),
+        ] {
+            let e = shard(a, vars).unwrap_err();
+            assert!(e.contains(says), "{vars:?}: {e}");
+        }
+        let e = shard("scenarios --shard auto/0", &[("JOB_COMPLETION_INDEX", "0")]).unwrap_err();
+        assert!(e.contains("positive N"), "{e}");
     }
 
     #[test]

@@ -1,12 +1,15 @@
 //! `cargo xtask scenarios`, `merge` and `convergence`: printing over msp-scenario, which holds
 //! the runner, the configs and the report (the arguments are parsed in `cli`).
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use msp_scenario::config;
 use msp_scenario::manifest::{self, Manifest};
-use msp_scenario::{report, run_many_with};
+use msp_scenario::{RunSpec, RunStatus, report, run_many_until};
 
 use crate::cli::ScenariosArgs;
 
@@ -14,8 +17,18 @@ fn default_out(root: &Path) -> PathBuf {
     root.join("target").join("msp-report")
 }
 
-fn write_report(out: &Path, results: &[msp_scenario::RunResult]) -> Result<(), String> {
-    let r = report::write(out, results).map_err(|e| e.to_string())?;
+/// Writes the report of `results` (marked partial when they are fewer than `total`).
+fn write_report(
+    out: &Path,
+    results: &[msp_scenario::RunResult],
+    total: usize,
+) -> Result<(), String> {
+    let r = if results.len() < total {
+        report::write_partial(out, results, total)
+    } else {
+        report::write(out, results)
+    }
+    .map_err(|e| e.to_string())?;
     let summary = out.join("summary.md");
     eprintln!(
         "xtask: wrote {} runs to {}, {} and {} plots in {}",
@@ -29,6 +42,46 @@ fn write_report(out: &Path, results: &[msp_scenario::RunResult]) -> Result<(), S
     report::headline(&mut head, results);
     println!("{head}");
     Ok(())
+}
+
+/// The build that runs the batch, for the manifest: the commit (with a hash of uncommitted
+/// changes to tracked files), the compiler and the target.
+fn build_info(root: &Path) -> String {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .current_dir(root)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| o.stdout)
+    };
+    let commit = git(&["rev-parse", "--short=12", "HEAD"])
+        .and_then(|o| String::from_utf8(o).ok())
+        .map_or_else(|| "commit unknown".to_owned(), |c| c.trim().to_owned());
+    let changes = match git(&["diff", "HEAD"]) {
+        Some(diff) if !diff.is_empty() => {
+            format!("+changes-{:016x}", manifest::fnv1a64(&diff))
+        }
+        _ => String::new(),
+    };
+    format!(
+        "{commit}{changes}, {}, {} ({})",
+        env!("MSP_BUILD_RUSTC"),
+        env!("MSP_BUILD_TARGET"),
+        env!("MSP_BUILD_PROFILE")
+    )
+}
+
+/// A flag that SIGINT and SIGTERM set; a second signal ends the process at once (status 130).
+fn interrupt_flag() -> Result<Arc<AtomicBool>, String> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(signal, Arc::clone(&stop)))
+            .map_err(|e| format!("cannot handle signal {signal}: {e}"))?;
+    }
+    Ok(stop)
 }
 
 /// `cargo xtask scenarios`: runs the selected matrix and writes its report.
@@ -74,21 +127,46 @@ pub fn scenarios(args: &ScenariosArgs, root: &Path) -> Result<(), String> {
         .map_err(|e| e.to_string())?
         .len(),
     };
-    let manifest = Manifest::new(&text, &selection, total);
+    let manifest = Manifest::new(&text, &selection, total).with_build(build_info(root));
+    // The runs an interrupted batch of the same command already finished.
+    let carried = if args.resume {
+        manifest::recorded(&out, &manifest, &runs).map_err(|e| e.to_string())?
+    } else {
+        Vec::new()
+    };
+    let have: BTreeSet<(&str, u32)> = carried
+        .iter()
+        .map(|r| (r.spec.scenario.as_str(), r.spec.index))
+        .collect();
+    let todo: Vec<RunSpec> = runs
+        .iter()
+        .filter(|s| !have.contains(&(s.scenario.as_str(), s.index)))
+        .cloned()
+        .collect();
     // Before any run: an unusable --out fails now, and an earlier report does not stay
     // behind looking like this batch's.
-    let partial = report::prepare(&out, &manifest).map_err(|e| e.to_string())?;
+    let partial = report::prepare_resumed(&out, &manifest, &carried).map_err(|e| e.to_string())?;
+    let stop = interrupt_flag()?;
+    if args.resume {
+        eprintln!(
+            "xtask: resuming: {} of the {} runs are in {} already",
+            carried.len(),
+            runs.len(),
+            out.display()
+        );
+    }
     eprintln!(
         "xtask: {} runs from {name} on {threads} threads; each finished run goes to {} at once",
-        runs.len(),
+        todo.len(),
         partial.path().display()
     );
     let start = Instant::now();
-    let every = (runs.len() / 20).max(1);
-    let lost = std::sync::atomic::AtomicBool::new(false);
-    let results = run_many_with(
-        &runs,
+    let every = (todo.len() / 20).max(1);
+    let lost = AtomicBool::new(false);
+    let ran = run_many_until(
+        &todo,
         threads,
+        &stop,
         &|p| {
             if p.done % every == 0 || p.done == p.total {
                 eprintln!(
@@ -99,40 +177,68 @@ pub fn scenarios(args: &ScenariosArgs, root: &Path) -> Result<(), String> {
         },
         &|r| {
             if let Err(e) = partial.append(r)
-                && !lost.swap(true, std::sync::atomic::Ordering::Relaxed)
+                && !lost.swap(true, Ordering::Relaxed)
             {
                 eprintln!("xtask: {e}");
             }
         },
     );
+    let mut results = carried;
+    results.extend(ran.into_iter().flatten());
     eprintln!(
         "xtask: {} runs in {:.1} s",
         results.len(),
         start.elapsed().as_secs_f64()
     );
-    write_report(&out, &results)?;
+    write_report(&out, &results, runs.len())?;
+    if lost.load(Ordering::Relaxed) {
+        return Err(format!(
+            "some finished runs could not be written to {} as they ended (the report has them)",
+            partial.path().display()
+        ));
+    }
+    if results.len() < runs.len() {
+        return Err(format!(
+            "interrupted: {} of {} runs finished; the report in {} is marked partial, and the \
+             same command with --resume runs the other {}",
+            results.len(),
+            runs.len(),
+            out.display(),
+            runs.len() - results.len()
+        ));
+    }
     outcome(&results)
 }
 
-/// The batch's exit status: an error when every run failed to run (a broken config or
-/// build, not a result); a warning line when some did.
+/// The batch's exit status: an error when a run failed to run (it could not be built, it
+/// panicked or its worker was lost: a fault of the code or the config, not a result). A run
+/// that diverged or ended in a safe stop is an outcome, reported as such.
 fn outcome(results: &[msp_scenario::RunResult]) -> Result<(), String> {
-    let failed = results
+    let failed: Vec<&msp_scenario::RunResult> = results
         .iter()
-        .filter(|r| matches!(r.status, msp_scenario::RunStatus::Failed(_)))
+        .filter(|r| matches!(r.status, RunStatus::Failed(_)))
+        .collect();
+    let diverged = results
+        .iter()
+        .filter(|r| matches!(r.status, RunStatus::Diverged(_)))
         .count();
-    if !results.is_empty() && failed == results.len() {
-        return Err(format!(
-            "every one of the {failed} runs failed to run (the report says why)"
-        ));
-    }
-    if failed > 0 {
+    if diverged > 0 {
         eprintln!(
-            "xtask: {failed} of {} runs failed to run (listed in summary.md)",
+            "xtask: {diverged} of {} runs diverged (an outcome: listed in summary.md)",
             results.len()
         );
     }
-    Ok(())
+    match failed.first() {
+        None => Ok(()),
+        Some(first) => Err(format!(
+            "{} of {} runs failed to run (listed in summary.md); the first, `{}` #{}: {}",
+            failed.len(),
+            results.len(),
+            first.spec.scenario,
+            first.spec.index,
+            first.status.message().unwrap_or_default()
+        )),
+    }
 }
 
 /// Reads a report directory's or a file's runs.
@@ -182,17 +288,16 @@ pub fn merge(out: Option<PathBuf>, inputs: &[PathBuf], root: &Path) -> Result<()
             m.total_runs
         );
     }
-    write_report(&out, &merged)?;
+    write_report(&out, &merged, m.total_runs)?;
     m.write(&out).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use msp_scenario::{RunSpec, RunStatus};
 
     #[test]
-    fn a_batch_fails_only_when_every_run_failed() {
+    fn a_batch_fails_when_a_run_failed_to_run_and_not_when_one_diverged() {
         let ok = msp_scenario::run(&RunSpec {
             duration_s: 0.01,
             ..RunSpec::default()
@@ -204,9 +309,14 @@ mod tests {
         );
         let mut bad = ok.clone();
         bad.status = RunStatus::Failed("broken".into());
-        assert!(outcome(&[ok.clone(), bad.clone()]).is_ok());
-        let e = outcome(&[bad.clone(), bad]).unwrap_err();
-        assert!(e.contains("every one of the 2 runs"), "{e}");
+        let mut diverged = ok.clone();
+        diverged.status = RunStatus::Diverged("the plant diverged".into());
+        assert!(outcome(&[ok.clone(), diverged]).is_ok());
+        let e = outcome(&[ok.clone(), bad.clone()]).unwrap_err();
+        assert!(
+            e.contains("1 of 2 runs failed to run") && e.contains("broken"),
+            "{e}"
+        );
         assert!(outcome(&[]).is_ok());
     }
 

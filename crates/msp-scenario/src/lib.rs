@@ -51,7 +51,7 @@ pub mod spec;
 
 pub use config::{Scenario, Selection, parse, select};
 pub use error::{Result, ScenarioError};
-pub use runner::{Progress, RunResult, RunStatus, run, run_many, run_many_with};
+pub use runner::{Progress, RunResult, RunStatus, run, run_many, run_many_until, run_many_with};
 pub use setting::ControlSetting;
 pub use spec::{
     ErrorAxis, Fault, Method, Placement, RobotKind, RunSpec, Sampler, Setting, Start, Study,

@@ -15,6 +15,7 @@ use crate::config::Selection;
 use crate::error::{Result, ScenarioError};
 use crate::report::{self, PARTIAL_FILE};
 use crate::runner::RunResult;
+use crate::spec::RunSpec;
 
 /// The manifest's file name in a report folder.
 pub const MANIFEST_FILE: &str = "manifest.json";
@@ -65,6 +66,11 @@ pub struct Manifest {
     pub total_runs: usize,
     /// The version of msp-scenario that wrote it.
     pub version: String,
+    /// The build that ran it, as the caller describes it (`cargo xtask` gives the commit, with
+    /// a hash of uncommitted changes, the rustc version and the target triple); empty when
+    /// not known. Shards of different builds do not merge, and a batch does not resume
+    /// another build's runs.
+    pub build: String,
 }
 
 /// The wire form of a [`Manifest`], before validation.
@@ -76,6 +82,8 @@ struct RawManifest {
     shards: usize,
     total_runs: usize,
     version: String,
+    #[serde(default)]
+    build: String,
 }
 
 impl TryFrom<RawManifest> for Manifest {
@@ -87,6 +95,7 @@ impl TryFrom<RawManifest> for Manifest {
             shards: r.shards,
             total_runs: r.total_runs,
             version: r.version,
+            build: r.build,
         };
         m.validate()?;
         Ok(m)
@@ -95,7 +104,8 @@ impl TryFrom<RawManifest> for Manifest {
 
 impl Manifest {
     /// The manifest of shard `selection.shard` (1 of 1 without one) of a selection of
-    /// `total_runs` runs of the scenario file `text`, written by this version.
+    /// `total_runs` runs of the scenario file `text`, written by this version, of an unnamed
+    /// build ([`Manifest::with_build`] names it).
     pub fn new(text: &str, selection: &Selection, total_runs: usize) -> Manifest {
         let (shard, shards) = selection.shard.map_or((1, 1), |(i, n)| (i + 1, n));
         Manifest {
@@ -104,7 +114,52 @@ impl Manifest {
             shards,
             total_runs,
             version: env!("CARGO_PKG_VERSION").to_owned(),
+            build: String::new(),
         }
+    }
+
+    /// The same manifest naming the build that runs the batch.
+    #[must_use]
+    pub fn with_build(mut self, build: impl Into<String>) -> Manifest {
+        self.build = build.into();
+        self
+    }
+
+    /// Why a folder with manifest `self` is not a part of the batch `other` (another config
+    /// or selection, another shard, another version or build), or `None` when it is.
+    pub fn mismatch(&self, other: &Manifest) -> Option<String> {
+        if self.fingerprint != other.fingerprint {
+            return Some(format!(
+                "another config or selection: fingerprint {}, but this batch's is {}",
+                self.fingerprint, other.fingerprint
+            ));
+        }
+        if (self.shard, self.shards, self.total_runs)
+            != (other.shard, other.shards, other.total_runs)
+        {
+            return Some(format!(
+                "shard {} of {} over {} runs, but this batch is shard {} of {} over {}",
+                self.shard,
+                self.shards,
+                self.total_runs,
+                other.shard,
+                other.shards,
+                other.total_runs
+            ));
+        }
+        if self.version != other.version {
+            return Some(format!(
+                "written by msp-scenario {}, this is {}",
+                self.version, other.version
+            ));
+        }
+        if self.build != other.build {
+            return Some(format!(
+                "run by the build `{}`, this is `{}`",
+                self.build, other.build
+            ));
+        }
+        None
     }
 
     /// Checks the fields: the shard in `1..=shards`, a fingerprint of 16 hex digits.
@@ -171,6 +226,56 @@ impl Manifest {
             message: e.to_string(),
         })
     }
+}
+
+/// The runs of `specs` that the folder `dir` already holds, for `--resume`: the lines of its
+/// `runs.jsonl` (a partial report) and of its [`PARTIAL_FILE`] (an interrupted batch) whose
+/// spec equals the spec of the same scenario and index in `specs`, in the order of `specs`.
+/// A folder without a manifest holds none. A last line cut short (the process was killed
+/// while writing it) is not a run; any other line that does not parse is an error.
+///
+/// # Errors
+/// [`ScenarioError::Shard`] naming the folder when its manifest is of another batch
+/// ([`Manifest::mismatch`]); [`ScenarioError::Io`] or [`ScenarioError::Record`] for a file
+/// that cannot be read or a line that does not parse.
+pub fn recorded(dir: &Path, manifest: &Manifest, specs: &[RunSpec]) -> Result<Vec<RunResult>> {
+    if !dir.join(MANIFEST_FILE).exists() {
+        return Ok(Vec::new());
+    }
+    let found = Manifest::read(dir)?;
+    if let Some(why) = found.mismatch(manifest) {
+        return Err(ScenarioError::Shard {
+            folder: dir.display().to_string(),
+            message: format!(
+                "cannot resume: the folder holds {why}; run the same command as before, or \
+                 drop --resume to start afresh"
+            ),
+        });
+    }
+    let mut by_key: BTreeMap<(String, u32), RunResult> = BTreeMap::new();
+    for name in ["runs.jsonl", PARTIAL_FILE] {
+        let file = dir.join(name);
+        if !file.exists() {
+            continue;
+        }
+        let text = std::fs::read_to_string(&file).map_err(|e| ScenarioError::io(&file, e))?;
+        // Only whole lines: a line without its newline was cut short by a kill.
+        let whole = match text.rfind('\n') {
+            Some(i) => &text[..=i],
+            None => "",
+        };
+        for r in report::from_jsonl(whole, &file.display().to_string())? {
+            by_key.insert((r.spec.scenario.clone(), r.spec.index), r);
+        }
+    }
+    Ok(specs
+        .iter()
+        .filter_map(|s| {
+            by_key
+                .remove(&(s.scenario.clone(), s.index))
+                .filter(|r| r.spec == *s)
+        })
+        .collect())
 }
 
 /// One input of a merge: where it came from, its manifest and its runs.
@@ -269,6 +374,15 @@ pub fn merge_shards(shards: Vec<Shard>) -> Result<(Manifest, Vec<RunResult>)> {
                 format!(
                     "written by msp-scenario {}, but {} by {}",
                     m.version, first_source, reference.version
+                ),
+            ));
+        }
+        if m.build != reference.build {
+            return Err(refuse(
+                &s.source,
+                format!(
+                    "run by the build `{}`, but {} by `{}`",
+                    m.build, first_source, reference.build
                 ),
             ));
         }
@@ -544,16 +658,75 @@ mod tests {
             merge_shards(Vec::new()).unwrap_err(),
             ScenarioError::Usage(_)
         ));
-        // Another version.
+        // Another version, another build.
         let mut old = three();
         old[1].manifest.version = "0.0.1".into();
         assert!(refused(old).1.contains("0.0.1"));
+        let mut rebuilt = three();
+        rebuilt[2].manifest.build = "abc, rustc 1.0".into();
+        assert!(
+            refused(rebuilt)
+                .1
+                .contains("run by the build `abc, rustc 1.0`")
+        );
         // An interrupted shard's partial log may hold fewer runs: the merge says what it has.
         let mut partial = three();
         partial[2].runs.pop();
         partial[2].partial = true;
         let (_, merged) = merge_shards(partial).unwrap();
         assert_eq!(merged.len(), 6);
+    }
+
+    #[test]
+    fn a_resume_finds_the_whole_lines_of_the_same_batch_only() {
+        let dir = std::env::temp_dir().join(format!("msp-resume-test-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        let all = runs(4);
+        let specs: Vec<RunSpec> = all.iter().map(|r| r.spec.clone()).collect();
+        let manifest = Manifest::new("x", &Selection::default(), 4).with_build("b1");
+        // Nothing there yet: nothing to keep.
+        assert!(recorded(&dir, &manifest, &specs).unwrap().is_empty());
+        let log = report::prepare(&dir, &manifest).unwrap();
+        log.append(&all[2]).unwrap();
+        log.append(&all[0]).unwrap();
+        drop(log);
+        // A kill in the middle of the third line: the cut line is not a run.
+        let partial = dir.join(PARTIAL_FILE);
+        let mut text = std::fs::read_to_string(&partial).unwrap();
+        let line = report::to_jsonl(std::slice::from_ref(&all[1])).unwrap();
+        text.push_str(&line[..line.len() / 2]);
+        std::fs::write(&partial, &text).unwrap();
+        let kept = recorded(&dir, &manifest, &specs).unwrap();
+        assert_eq!(kept, vec![all[0].clone(), all[2].clone()], "in spec order");
+        // A run recorded with another spec under the same name and index is run again.
+        let mut changed = specs.clone();
+        changed[0].seed += 1;
+        assert_eq!(
+            recorded(&dir, &manifest, &changed).unwrap(),
+            vec![all[2].clone()]
+        );
+        // A prepared resume carries them into the new partial file before anything else.
+        let log = report::prepare_resumed(&dir, &manifest, &kept).unwrap();
+        drop(log);
+        assert_eq!(recorded(&dir, &manifest, &specs).unwrap(), kept);
+        // A partial report keeps them too, marked.
+        report::write_partial(&dir, &kept, 4).unwrap();
+        assert!(!partial.exists());
+        let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+        assert!(summary.contains(&report::partial_marker(2, 4)), "{summary}");
+        assert_eq!(recorded(&dir, &manifest, &specs).unwrap(), kept);
+        // Another build, another config: refused, naming the folder and why.
+        for other in [
+            Manifest::new("x", &Selection::default(), 4).with_build("b2"),
+            Manifest::new("y", &Selection::default(), 4).with_build("b1"),
+        ] {
+            let e = recorded(&dir, &other, &specs).unwrap_err().to_string();
+            assert!(
+                e.contains(&dir.display().to_string()) && e.contains("cannot resume"),
+                "{e}"
+            );
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

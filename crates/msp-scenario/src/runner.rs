@@ -2,7 +2,7 @@
 //! on every core with results that do not depend on the thread count.
 
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use nalgebra::Vector2;
@@ -28,8 +28,30 @@ pub enum RunStatus {
     Finished,
     /// The duration elapsed without a Finish.
     Timeout,
-    /// The run could not be built, or the plant or controller failed (the message says which).
+    /// The plant or the controller failed part-way (a divergence of the simulated plant, the
+    /// message says which): an outcome of the run, not a fault of the batch. Its metrics are
+    /// not defined (NaN or empty), as for [`RunStatus::Failed`].
+    Diverged(String),
+    /// The run could not be run: it could not be built, it panicked, or the worker running it
+    /// was lost (the message says which). Such a run makes `cargo xtask scenarios` exit
+    /// non-zero.
     Failed(String),
+}
+
+impl RunStatus {
+    /// Whether the run ended without defined metrics: [`RunStatus::Failed`] or
+    /// [`RunStatus::Diverged`] (the report counts it against every bound it belongs to).
+    pub fn cut_short(&self) -> bool {
+        matches!(self, RunStatus::Failed(_) | RunStatus::Diverged(_))
+    }
+
+    /// The message of a run that failed or diverged.
+    pub fn message(&self) -> Option<&str> {
+        match self {
+            RunStatus::Failed(m) | RunStatus::Diverged(m) => Some(m),
+            RunStatus::Finished | RunStatus::Timeout => None,
+        }
+    }
 }
 
 /// One exploration of an MSP run, judged against the ground truth at that moment.
@@ -306,9 +328,19 @@ pub(crate) fn failed_for_tests(spec: &RunSpec) -> RunResult {
 }
 
 fn failed(spec: &RunSpec, message: String) -> RunResult {
+    cut_short(spec, RunStatus::Failed(message))
+}
+
+/// The result of a run whose plant or controller failed part-way.
+fn diverged(spec: &RunSpec, message: String) -> RunResult {
+    cut_short(spec, RunStatus::Diverged(message))
+}
+
+/// A result without metrics, ending in `status`.
+fn cut_short(spec: &RunSpec, status: RunStatus) -> RunResult {
     RunResult {
         spec: spec.clone(),
-        status: RunStatus::Failed(message),
+        status,
         success: false,
         false_finish: false,
         time_to_finish_s: None,
@@ -456,8 +488,9 @@ impl<C: Controller<N, 2>, const N: usize> Controller<N, 2> for Faulty<C> {
     }
 }
 
-/// Runs one spec. Never panics and never fails: a run that cannot be built or whose plant or
-/// controller fails comes back with [`RunStatus::Failed`] and its message.
+/// Runs one spec. Never panics and never fails: a run that cannot be built comes back with
+/// [`RunStatus::Failed`], one whose plant or controller fails part-way with
+/// [`RunStatus::Diverged`], each with its message.
 pub fn run(spec: &RunSpec) -> RunResult {
     let built = if spec.robot.is_ur3() {
         build_ur3(spec).map(|(w, c)| run_built(spec, w, c))
@@ -500,7 +533,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
     );
     let record = match outcome {
         Ok(r) => r,
-        Err(e) => return failed(spec, e.to_string()),
+        Err(e) => return diverged(spec, e.to_string()),
     };
     // The explorations of the last control step (a Finish stops the loop before the next
     // trace sample): judged against the final truth.
@@ -527,7 +560,7 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
                 r.trace.iter().map(|s| s.force.norm()).fold(0.0, f64::max),
                 r.truth.contact_force.norm(),
             )),
-            Err(e) => return failed(spec, format!("release: {e}")),
+            Err(e) => return diverged(spec, format!("release: {e}")),
         }
     } else {
         None
@@ -652,16 +685,40 @@ pub fn run_many_with(
     progress: &(dyn Fn(&Progress) + Sync),
     finished: &(dyn Fn(&RunResult) + Sync),
 ) -> Vec<RunResult> {
+    let never = AtomicBool::new(false);
+    run_many_until(specs, threads, &never, progress, finished)
+        .into_iter()
+        .zip(specs)
+        .map(|(r, s)| r.unwrap_or_else(|| failed(s, "the worker running it stopped".into())))
+        .collect()
+}
+
+/// [`run_many_with`] that stops scheduling once `stop` is set (a signal handler sets it):
+/// the runs in progress finish, no new one starts. The result `i` is `None` for a spec that
+/// was not run; a worker lost to a panic outside the run leaves its spec as
+/// [`RunStatus::Failed`].
+pub fn run_many_until(
+    specs: &[RunSpec],
+    threads: usize,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(&Progress) + Sync),
+    finished: &(dyn Fn(&RunResult) + Sync),
+) -> Vec<Option<RunResult>> {
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let slots: Mutex<Vec<Option<RunResult>>> = Mutex::new(vec![None; specs.len()]);
+    // The specs a worker took: one not in `slots` at the end was lost with its worker.
+    let taken: Mutex<Vec<bool>> = Mutex::new(vec![false; specs.len()]);
     let start = Instant::now();
     std::thread::scope(|scope| {
         for _ in 0..threads.max(1).min(specs.len().max(1)) {
             scope.spawn(|| {
-                loop {
+                while !stop.load(Ordering::SeqCst) {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(spec) = specs.get(i) else { break };
+                    if let Ok(mut t) = taken.lock() {
+                        t[i] = true;
+                    }
                     // A bug in a component must not take the batch down with it.
                     let result =
                         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(spec)))
@@ -692,10 +749,16 @@ pub fn run_many_with(
         }
     });
     let slots = slots.into_inner().unwrap_or_else(|p| p.into_inner());
+    let taken = taken.into_inner().unwrap_or_else(|p| p.into_inner());
     slots
         .into_iter()
         .zip(specs)
-        .map(|(r, s)| r.unwrap_or_else(|| failed(s, "the worker running it stopped".into())))
+        .zip(taken)
+        .map(|((r, s), taken)| match r {
+            Some(r) => Some(r),
+            None if taken => Some(failed(s, "the worker running it stopped".into())),
+            None => None,
+        })
         .collect()
 }
 

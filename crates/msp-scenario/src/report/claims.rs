@@ -27,11 +27,9 @@ pub(super) fn checks_md(md: &mut String, checks: &[Check]) {
     md.push('\n');
 }
 
-/// How many of `runs` failed to run ([`RunStatus::Failed`]).
+/// How many of `runs` failed to run or diverged ([`RunStatus::cut_short`]: no metrics).
 fn failed_count(runs: &[&RunResult]) -> usize {
-    runs.iter()
-        .filter(|r| matches!(r.status, RunStatus::Failed(_)))
-        .count()
+    runs.iter().filter(|r| r.status.cut_short()).count()
 }
 
 /// `check` with the runs that failed to run counted against it: a claim over runs of which
@@ -40,7 +38,7 @@ fn failed_count(runs: &[&RunResult]) -> usize {
 pub(super) fn counting_failures(mut check: Check, runs: &[&RunResult]) -> Check {
     let failed = failed_count(runs);
     if failed > 0 {
-        let note = format!("{failed} of {} failed to run", runs.len());
+        let note = format!("{failed} of {} failed to run or diverged", runs.len());
         check.ours = if check.ours == "-" {
             note
         } else {
@@ -65,7 +63,7 @@ pub(super) fn bound(
     let ran: Vec<&RunResult> = runs
         .iter()
         .copied()
-        .filter(|r| !matches!(r.status, RunStatus::Failed(_)))
+        .filter(|r| !r.status.cut_short())
         .collect();
     let worst = max(ran.iter().map(|r| value(r)));
     let within = ran.iter().filter(|r| value(r) < limit).count();
@@ -1058,7 +1056,7 @@ mod tests {
         let refs: Vec<&RunResult> = all_failed.iter().collect();
         let c = bound("peak", "< 10 N", &refs, |r| r.peak_force_n, 10.0, "N");
         assert_eq!(c.pass, Some(false));
-        assert_eq!(c.ours, "2 of 2 failed to run");
+        assert_eq!(c.ours, "2 of 2 failed to run or diverged");
     }
 
     #[test]

@@ -119,17 +119,13 @@ pub struct Report {
     pub plots: Vec<(String, String)>,
 }
 
-/// Writes `runs.jsonl`, `summary.md` and `plots/*.svg` into `dir` (created if missing).
-///
-/// # Errors
-/// [`ScenarioError::Io`] naming the file.
 /// The file that holds each run's line as soon as the run is done, in the order runs finish:
 /// what an interrupted batch leaves (`cargo xtask merge` turns it into a report). Removed once
 /// the full report is written.
 pub const PARTIAL_FILE: &str = "runs.partial.jsonl";
 
 /// The files of a report that [`prepare`] removes before a new batch.
-const REPORT_FILES: [&str; 3] = ["runs.jsonl", "summary.md", PARTIAL_FILE];
+const REPORT_FILES: [&str; 2] = ["runs.jsonl", "summary.md"];
 
 /// Readies `dir` for a new batch before any run starts: creates it, removes an earlier
 /// report's files (its `runs.jsonl`, `summary.md`, plots and partial file), so a report that
@@ -141,7 +137,26 @@ const REPORT_FILES: [&str; 3] = ["runs.jsonl", "summary.md", PARTIAL_FILE];
 /// [`ScenarioError::Io`] naming the path: `dir` is a file, its parent is missing and cannot
 /// be created, or it cannot be written.
 pub fn prepare(dir: &Path, manifest: &crate::manifest::Manifest) -> Result<PartialLog> {
+    prepare_resumed(dir, manifest, &[])
+}
+
+/// [`prepare`] for a resumed batch: the partial file starts with `carried`, the runs an
+/// earlier, interrupted batch finished (read from this folder by
+/// [`crate::manifest::recorded`]). The new partial file replaces the old one in one rename
+/// before any other file is removed, so no finished run is lost at any moment.
+///
+/// # Errors
+/// As [`prepare`].
+pub fn prepare_resumed(
+    dir: &Path,
+    manifest: &crate::manifest::Manifest,
+    carried: &[RunResult],
+) -> Result<PartialLog> {
     std::fs::create_dir_all(dir).map_err(|e| ScenarioError::io(dir, e))?;
+    let path = dir.join(PARTIAL_FILE);
+    let fresh = dir.join(format!("{PARTIAL_FILE}.new"));
+    std::fs::write(&fresh, to_jsonl(carried)?).map_err(|e| ScenarioError::io(&fresh, e))?;
+    std::fs::rename(&fresh, &path).map_err(|e| ScenarioError::io(&path, e))?;
     for name in REPORT_FILES {
         let p = dir.join(name);
         if p.exists() {
@@ -159,8 +174,10 @@ pub fn prepare(dir: &Path, manifest: &crate::manifest::Manifest) -> Result<Parti
         }
     }
     manifest.write(dir)?;
-    let path = dir.join(PARTIAL_FILE);
-    let file = std::fs::File::create(&path).map_err(|e| ScenarioError::io(&path, e))?;
+    let file = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&path)
+        .map_err(|e| ScenarioError::io(&path, e))?;
     Ok(PartialLog {
         path,
         file: std::sync::Mutex::new(file),
@@ -196,22 +213,73 @@ impl PartialLog {
 
 /// Writes the report of `results` to `dir` and removes the partial file of the batch.
 ///
+/// The files are written into a fresh folder inside `dir` first and then renamed into place,
+/// plots first and `runs.jsonl` last, so a report interrupted while being written never
+/// leaves a mixture of two batches' files ([`prepare`] has removed the earlier batch's).
+///
 /// # Errors
 /// [`ScenarioError::Io`] naming the path that could not be written.
 pub fn write(dir: &Path, results: &[RunResult]) -> Result<Report> {
+    write_with(dir, results, None)
+}
+
+/// Writes the report of an interrupted batch: `results` are the runs that finished of a
+/// batch of `total`, and `summary.md` opens by saying so (`Partial report: K of N runs`). The
+/// partial file is removed: `runs.jsonl` holds every finished run, and `--resume` reads it.
+///
+/// # Errors
+/// [`ScenarioError::Io`] naming the path that could not be written.
+pub fn write_partial(dir: &Path, results: &[RunResult], total: usize) -> Result<Report> {
+    write_with(dir, results, Some(total))
+}
+
+/// The line that marks a partial report's `summary.md`.
+pub fn partial_marker(done: usize, total: usize) -> String {
+    format!(
+        "**Partial report: {done} of {total} runs.** The batch was interrupted; the same \
+         command with `--resume` runs the other {} and writes the whole report.\n\n",
+        total.saturating_sub(done)
+    )
+}
+
+fn write_with(dir: &Path, results: &[RunResult], partial_of: Option<usize>) -> Result<Report> {
     let mut results = results.to_vec();
     sort(&mut results);
+    let mut report = build(&results);
+    if let Some(total) = partial_of {
+        let at = report.summary.find('\n').map_or(0, |i| i + 1);
+        let at = at + usize::from(report.summary[at..].starts_with('\n'));
+        report
+            .summary
+            .insert_str(at, &partial_marker(results.len(), total));
+    }
+    let staging = dir.join(format!(".report-{}", std::process::id()));
+    if staging.exists() {
+        std::fs::remove_dir_all(&staging).map_err(|e| ScenarioError::io(&staging, e))?;
+    }
+    let staged_plots = staging.join("plots");
+    std::fs::create_dir_all(&staged_plots).map_err(|e| ScenarioError::io(&staged_plots, e))?;
+    let put = |name: &Path, bytes: &[u8]| {
+        let p = staging.join(name);
+        std::fs::write(&p, bytes).map_err(|e| ScenarioError::io(&p, e))
+    };
+    for (name, svg) in &report.plots {
+        put(&Path::new("plots").join(name), svg.as_bytes())?;
+    }
+    put(Path::new("summary.md"), report.summary.as_bytes())?;
+    put(Path::new("runs.jsonl"), to_jsonl(&results)?.as_bytes())?;
     let plots_dir = dir.join("plots");
     std::fs::create_dir_all(&plots_dir).map_err(|e| ScenarioError::io(&plots_dir, e))?;
-    let jsonl = dir.join("runs.jsonl");
-    std::fs::write(&jsonl, to_jsonl(&results)?).map_err(|e| ScenarioError::io(&jsonl, e))?;
-    let report = build(&results);
-    let summary = dir.join("summary.md");
-    std::fs::write(&summary, &report.summary).map_err(|e| ScenarioError::io(&summary, e))?;
-    for (name, svg) in &report.plots {
-        let p = plots_dir.join(name);
-        std::fs::write(&p, svg).map_err(|e| ScenarioError::io(&p, e))?;
+    let rename = |name: &Path| {
+        let (from, to) = (staging.join(name), dir.join(name));
+        std::fs::rename(&from, &to).map_err(|e| ScenarioError::io(&to, e))
+    };
+    for (name, _) in &report.plots {
+        rename(&Path::new("plots").join(name))?;
     }
+    rename(Path::new("summary.md"))?;
+    rename(Path::new("runs.jsonl"))?;
+    std::fs::remove_dir_all(&staging).map_err(|e| ScenarioError::io(&staging, e))?;
     let partial = dir.join(PARTIAL_FILE);
     if partial.exists() {
         std::fs::remove_file(&partial).map_err(|e| ScenarioError::io(&partial, e))?;
@@ -289,16 +357,21 @@ pub fn build(results: &[RunResult]) -> Report {
         .iter()
         .filter(|r| matches!(r.status, RunStatus::Failed(_)))
         .count();
+    let diverged = results
+        .iter()
+        .filter(|r| matches!(r.status, RunStatus::Diverged(_)))
+        .count();
     let stopped = results.iter().filter(|r| r.safe_stop.is_some()).count();
     let _ = writeln!(
         md,
-        "{} runs; {} failed to run; {} ended in a safe stop of the safety layer (every \
+        "{} runs; {} failed to run; {} diverged (the simulated plant); {} ended in a safe stop of the safety layer (every \
          method's commands pass it: msp_control::safety). Every run is seeded: `runs.jsonl` \
          holds each run's full spec, so any line can be re-run. Success: Finish decided while \
          the plant's ground truth said finished (seated, preload held for the dwell), within \
          the run's duration, with the contact force below F_max = 10 N.\n",
         results.len(),
         failed,
+        diverged,
         stopped
     );
     headline(&mut md, results);
@@ -321,20 +394,23 @@ pub fn build(results: &[RunResult]) -> Report {
         table(&mut md, &runs);
     }
     faults(&mut md, results);
-    let failures: Vec<&RunResult> = results
-        .iter()
-        .filter(|r| matches!(r.status, RunStatus::Failed(_)))
-        .collect();
+    let failures: Vec<&RunResult> = results.iter().filter(|r| r.status.cut_short()).collect();
     if !failures.is_empty() {
-        md.push_str("## Runs that failed\n\n");
+        md.push_str("## Runs that failed or diverged\n\n");
         for r in failures {
-            if let RunStatus::Failed(m) = &r.status {
-                let _ = writeln!(
-                    md,
-                    "- `{}` #{} (seed {}): {m}",
-                    r.spec.scenario, r.spec.index, r.spec.seed
-                );
-            }
+            let how = if matches!(r.status, RunStatus::Failed(_)) {
+                "failed to run"
+            } else {
+                "diverged"
+            };
+            let _ = writeln!(
+                md,
+                "- `{}` #{} (seed {}), {how}: {}",
+                r.spec.scenario,
+                r.spec.index,
+                r.spec.seed,
+                r.status.message().unwrap_or_default()
+            );
         }
         md.push('\n');
     }

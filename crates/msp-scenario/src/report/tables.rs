@@ -168,7 +168,7 @@ pub(super) fn groups<'a>(runs: &[&'a RunResult]) -> Vec<(String, Vec<&'a RunResu
 
 pub(super) fn table(md: &mut String, runs: &[&RunResult]) {
     md.push_str(
-        "| condition | runs | success | false Finish | time to Finish (mean, s) | final target error (median / max, mm) | peak force (max, N) | mean contact force (N) | collisions (mean / max) | tracking error (max, mm) | explorations (mean) | failed |\n",
+        "| condition | runs | success | false Finish | time to Finish (mean, s) | final target error (median / max, mm) | peak force (max, N) | mean contact force (N) | collisions (mean / max) | tracking error (max, mm) | explorations (mean) | failed or diverged |\n",
     );
     md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (label, g) in groups(runs) {
@@ -187,9 +187,7 @@ pub(super) fn table(md: &mut String, runs: &[&RunResult]) {
             g.iter().map(|r| r.collisions).max().unwrap_or(0),
             fmt(max(g.iter().map(|r| r.tracking_max_mm)), 4),
             fmt(mean(g.iter().map(|r| r.explorations.len() as f64)), 1),
-            g.iter()
-                .filter(|r| matches!(r.status, RunStatus::Failed(_)))
-                .count(),
+            g.iter().filter(|r| r.status.cut_short()).count(),
         );
     }
     md.push('\n');
@@ -243,7 +241,8 @@ pub fn headline(md: &mut String, results: &[RunResult]) {
 
 /// The fault rows: per injected fault, the runs, how many decided Finish and succeeded, the
 /// safety layer's stops and rejected frames, false Finishes (must be 0), the largest torque
-/// sent, the worst peak contact force, and the runs that failed to run (must be 0).
+/// sent, the worst peak contact force, the runs whose plant diverged, and the runs that failed
+/// to run (must be 0).
 pub(super) fn faults(md: &mut String, results: &[RunResult]) {
     let with: Vec<&RunResult> = results
         .iter()
@@ -255,8 +254,8 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
     md.push_str(
         "## Sensor faults (the controller's frames corrupted before the safety layer)\n\n\
          | fault | runs | Finish | success | safe stops | rejected frames | false Finish | \
-         largest torque sent (N m) | peak contact force (max, N) | failed to run |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+         largest torque sent (N m) | peak contact force (max, N) | diverged | failed to run |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for fault in crate::spec::Fault::ALL {
         let g: Vec<&RunResult> = with
@@ -270,7 +269,7 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
         let count = |p: &dyn Fn(&RunResult) -> bool| g.iter().filter(|r| p(r)).count();
         let _ = writeln!(
             md,
-            "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             fault.label(),
             g.len(),
             count(&|r| r.time_to_finish_s.is_some()),
@@ -280,6 +279,7 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
             count(&|r| r.false_finish),
             fmt(max(g.iter().map(|r| r.safety.peak_torque_n_m)), 1),
             fmt(max(g.iter().map(|r| r.peak_force_n)), 2),
+            count(&|r| matches!(r.status, RunStatus::Diverged(_))),
             count(&|r| matches!(r.status, RunStatus::Failed(_))),
         );
     }
