@@ -2,8 +2,9 @@
 //!
 //! The object frame is the base frame translated to the hole's mouth centre
 //! `rim_center_m + offset(t)`, with the platform motion
-//! `offset(t) = axis A sin(2 pi f t + phi) + drift t` (the paper's `x = A sin(2 pi f t)` along
-//! a chosen axis, plus an optional slow drift). Position and velocity are closed-form, so the
+//! `offset(t) = axis A sin(2 pi f t + phi) + drift t + jump s(t)` (the paper's
+//! `x = A sin(2 pi f t)` along a chosen axis, plus an optional slow drift and an optional jump,
+//! a knock of the platform, by the smooth step `s`). Position and velocity are closed-form, so the
 //! object follows its law exactly whatever the plant step.
 
 use nalgebra::Vector2;
@@ -26,6 +27,13 @@ pub struct PlatformMotion {
     pub phase_rad: f64,
     /// Constant drift velocity in the base frame, m/s.
     pub drift_m_s: [f64; 2],
+    /// A jump of the object (a knock of the platform), m: added to the offset by a smooth
+    /// step from `jump_at_s` over `jump_duration_s` (zero: no jump).
+    pub jump_m: [f64; 2],
+    /// When the jump starts, s.
+    pub jump_at_s: f64,
+    /// How long the jump takes, s (positive; a smooth step `3 u^2 - 2 u^3`).
+    pub jump_duration_s: f64,
 }
 
 impl Default for PlatformMotion {
@@ -37,6 +45,9 @@ impl Default for PlatformMotion {
             frequency_hz: 1.0,
             phase_rad: 0.0,
             drift_m_s: [0.0, 0.0],
+            jump_m: [0.0, 0.0],
+            jump_at_s: 0.0,
+            jump_duration_s: 0.01,
         }
     }
 }
@@ -82,6 +93,9 @@ pub struct ObjectPose {
     omega: f64,
     phase: f64,
     drift: Vector2<f64>,
+    jump: Vector2<f64>,
+    jump_at: f64,
+    jump_duration: f64,
 }
 
 impl ObjectPose {
@@ -107,6 +121,19 @@ impl ObjectPose {
             finite("object.motion.drift_m_s[0]", m.drift_m_s[0])?,
             finite("object.motion.drift_m_s[1]", m.drift_m_s[1])?,
         );
+        let jump = Vector2::new(
+            finite("object.motion.jump_m[0]", m.jump_m[0])?,
+            finite("object.motion.jump_m[1]", m.jump_m[1])?,
+        );
+        let jump_at = finite("object.motion.jump_at_s", m.jump_at_s)?;
+        let jump_duration = finite("object.motion.jump_duration_s", m.jump_duration_s)?;
+        if jump_duration <= 0.0 {
+            return Err(PlantError::InvalidConfig {
+                field: "object.motion.jump_duration_s".into(),
+                value: jump_duration,
+                requirement: "the jump must take a positive time",
+            });
+        }
         let n = axis.norm();
         let axis = if n > 0.0 {
             axis / n
@@ -126,13 +153,28 @@ impl ObjectPose {
             omega: 2.0 * core::f64::consts::PI * f,
             phase,
             drift,
+            jump,
+            jump_at,
+            jump_duration,
         })
+    }
+
+    /// The jump's smooth step at `t`: its fraction done and that fraction's rate, 1/s.
+    #[inline]
+    fn jump_step(&self, t: f64) -> (f64, f64) {
+        let u = ((t - self.jump_at) / self.jump_duration).clamp(0.0, 1.0);
+        (
+            u * u * (3.0 - 2.0 * u),
+            6.0 * u * (1.0 - u) / self.jump_duration,
+        )
     }
 
     /// The platform displacement `offset(t)`, m.
     #[inline]
     pub fn offset(&self, t: f64) -> Vector2<f64> {
-        self.axis * (self.amplitude * (self.omega * t + self.phase).sin()) + self.drift * t
+        self.axis * (self.amplitude * (self.omega * t + self.phase).sin())
+            + self.drift * t
+            + self.jump * self.jump_step(t).0
     }
 
     /// The object-frame origin (mouth centre) in the base frame at time `t`, m.
@@ -144,7 +186,9 @@ impl ObjectPose {
     /// Its velocity, m/s.
     #[inline]
     pub fn velocity(&self, t: f64) -> Vector2<f64> {
-        self.axis * (self.amplitude * self.omega * (self.omega * t + self.phase).cos()) + self.drift
+        self.axis * (self.amplitude * self.omega * (self.omega * t + self.phase).cos())
+            + self.drift
+            + self.jump * self.jump_step(t).1
     }
 
     /// Mouth centre at rest, m.
@@ -167,6 +211,7 @@ mod tests {
                 frequency_hz: 5.0,
                 phase_rad: 0.0,
                 drift_m_s: [0.0, 1e-4],
+                ..PlatformMotion::default()
             },
         };
         let p = ObjectPose::new(&c).unwrap();
@@ -180,6 +225,37 @@ mod tests {
             let v = (p.origin(t + h) - p.origin(t - h)) / (2.0 * h);
             assert!((p.velocity(t) - v).norm() < 1e-7);
         }
+    }
+
+    #[test]
+    fn a_jump_is_a_smooth_step_of_its_size_and_duration() {
+        let c = ObjectConfig {
+            motion: PlatformMotion {
+                jump_m: [0.0, 0.003],
+                jump_at_s: 1.2,
+                jump_duration_s: 0.01,
+                ..PlatformMotion::default()
+            },
+            ..ObjectConfig::default()
+        };
+        let p = ObjectPose::new(&c).unwrap();
+        assert_eq!(p.offset(1.2), Vector2::zeros());
+        assert_eq!(p.offset(1.0), Vector2::zeros());
+        assert!((p.offset(1.205) - Vector2::new(0.0, 0.0015)).norm() < 1e-15);
+        assert!((p.offset(1.21) - Vector2::new(0.0, 0.003)).norm() < 1e-15);
+        assert!((p.offset(3.0) - Vector2::new(0.0, 0.003)).norm() < 1e-15);
+        // The peak speed of the smooth step: 1.5 d / T at mid-way.
+        assert!((p.velocity(1.205).y - 1.5 * 0.003 / 0.01).abs() < 1e-12);
+        for t in [1.201, 1.2033, 1.207, 1.2099] {
+            let h = 1e-7;
+            let v = (p.origin(t + h) - p.origin(t - h)) / (2.0 * h);
+            assert!((p.velocity(t) - v).norm() < 1e-6, "{t}");
+        }
+        let mut bad = c;
+        bad.motion.jump_duration_s = 0.0;
+        assert!(
+            matches!(ObjectPose::new(&bad), Err(PlantError::InvalidConfig { ref field, .. }) if field == "object.motion.jump_duration_s")
+        );
     }
 
     #[test]

@@ -27,7 +27,7 @@ use msp_ur3::{PlanarUr3, Ur3Plant, ur3_world_at};
 use crate::error::{Result, ScenarioError};
 use crate::setting::ControlSetting;
 use crate::spec::{
-    ErrorAxis, Method, Placement, RunSpec, Sampler, Start, Uncertainty, Weighting, Workpiece,
+    ErrorAxis, Fault, Method, Placement, RunSpec, Sampler, Start, Uncertainty, Weighting, Workpiece,
 };
 
 /// The task of every run: preload 5 N (5.1.1), `F_d` of the setting, `F_max` 10 N.
@@ -56,6 +56,12 @@ pub fn world_config(spec: &RunSpec) -> WorldConfig {
     wc.object.motion.axis = platform_axis(spec);
     wc.object.motion.amplitude_m = spec.amplitude_mm * 1e-3;
     wc.object.motion.frequency_hz = spec.frequency_hz;
+    if spec.fault.includes(Fault::ObjectJump) {
+        // Sideways in the task frame (`[depth, lateral]`) on both robots.
+        wc.object.motion.jump_m = Fault::OBJECT_JUMP_M;
+        wc.object.motion.jump_at_s = Fault::OBJECT_JUMP_AT_S;
+        wc.object.motion.jump_duration_s = Fault::OBJECT_JUMP_DURATION_S;
+    }
     wc.sensors.force_torque.rate_hz = s.ft_rate_hz;
     wc.sensors.force_torque.latency_s = s.ft_latency_s;
     wc.sensors.force_torque.noise_std_n = spec.ft_noise_n;

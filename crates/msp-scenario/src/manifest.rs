@@ -568,6 +568,8 @@ mod tests {
                 r.tracking_rms_mm = 0.01;
                 r.tracking_max_mm = 0.02;
                 r.command_max_jump_mm = 0.001;
+                r.time_above_f_max_s = 0.0;
+                r.peak_commanded_force_n = 6.0;
                 r
             })
             .collect()

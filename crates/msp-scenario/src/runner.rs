@@ -138,6 +138,14 @@ pub struct RunResult {
     /// Peak contact force over every plant step, N.
     #[serde(deserialize_with = "nan_if_null")]
     pub peak_force_n: f64,
+    /// Time with the contact force above `F_max`, s (in 0.1 ms samples).
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub time_above_f_max_s: f64,
+    /// The largest force the command asked for in contact, N: the measured force plus the
+    /// contact stiffness times how deep the command position lies past the tool's end along
+    /// the force's push (what the command would press with if held; 0 out of contact).
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub peak_commanded_force_n: f64,
     /// Mean contact force above the 2 N filter, N.
     pub mean_contact_force_n: Option<f64>,
     /// Collisions: contact onsets above 2 N.
@@ -352,6 +360,8 @@ fn cut_short(spec: &RunSpec, status: RunStatus) -> RunResult {
         angle_error_deg: None,
         depth_error_mm: None,
         peak_force_n: f64::NAN,
+        time_above_f_max_s: f64::NAN,
+        peak_commanded_force_n: f64::NAN,
         mean_contact_force_n: None,
         collisions: 0,
         collision_peaks_n: Vec::new(),
@@ -406,17 +416,44 @@ struct Faulty<C> {
     /// Frames seen at or after the one-frame faults' time.
     spiked: bool,
     nan_done: bool,
+    /// The F/T readings of the last [`crate::spec::Fault::LATENCY_STEP_S`] and a little more,
+    /// oldest first (allocated once).
+    history: std::collections::VecDeque<(f64, Vector2<f64>)>,
 }
 
 impl<C> Faulty<C> {
-    fn new(inner: C, fault: crate::spec::Fault) -> Self {
+    /// The fault injector in front of `inner`, stepped every `period_s`.
+    fn new(inner: C, fault: crate::spec::Fault, period_s: f64) -> Self {
+        let kept = if fault.includes(crate::spec::Fault::LatencyStep) {
+            (crate::spec::Fault::LATENCY_STEP_S / period_s).ceil() as usize + 2
+        } else {
+            0
+        };
         Self {
             inner,
             fault,
             frozen: None,
             spiked: false,
             nan_done: false,
+            history: std::collections::VecDeque::with_capacity(kept),
         }
+    }
+
+    /// The F/T reading `LATENCY_STEP_S` older than the frame at `t` (the oldest kept at
+    /// first), after recording the frame's own.
+    fn delayed(&mut self, t: f64, f_e: Vector2<f64>) -> Vector2<f64> {
+        use crate::spec::Fault;
+        if self.history.len() == self.history.capacity() {
+            self.history.pop_front();
+        }
+        self.history.push_back((t, f_e));
+        let due = t - Fault::LATENCY_STEP_S;
+        self.history
+            .iter()
+            .rev()
+            .find(|(ti, _)| *ti <= due + 1e-12)
+            .or_else(|| self.history.front())
+            .map_or(f_e, |(_, f)| *f)
     }
 
     fn inner(&self) -> &C {
@@ -452,6 +489,13 @@ impl<C> Faulty<C> {
         {
             for i in 0..3 {
                 v.features[2 * i + 1] += 0.02;
+            }
+        }
+        if self.fault.includes(Fault::LatencyStep) {
+            // Every frame is recorded; from the step on, the older reading is what arrives.
+            let late = self.delayed(t, f.f_e);
+            if t >= Fault::LATENCY_STEP_AT_S {
+                f.f_e = late;
             }
         }
         if self.fault.includes(Fault::EncoderBurst) && (at..at + 0.01).contains(&t) {
@@ -512,7 +556,8 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         Err(e) => return failed(spec, format!("safety: {e}")),
     };
     // The run's sensor fault, if any, reaches the controller's frames before the layer.
-    let mut controller = Faulty::new(guarded, spec.fault);
+    let period = guarded.period_s();
+    let mut controller = Faulty::new(guarded, spec.fault, period);
     let setting = ControlSetting::of_run(spec);
     let every = ((TRACE_PERIOD_S / setting.plant_step_s).round() as u32).max(1);
     let options = SimulateOptions {
@@ -601,6 +646,15 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         .fold(fs.peak_n, f64::max);
     let f_max = world.task().f_max();
     let success = finished && truth.finished && peak_n < f_max;
+    let sample_s = f64::from(every) * setting.plant_step_s;
+    let time_above_f_max_s = force().filter(|f| *f > f_max).count() as f64 * sample_s;
+    let peak_commanded_force_n = commanded_force(
+        obs.command
+            .iter()
+            .copied()
+            .zip(record.trace.iter().map(|s| (s.x_end, s.force))),
+        setting.contact_stiffness_n_m,
+    );
     let max_target_jump_mm = obs
         .explorations
         .iter()
@@ -630,6 +684,8 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         angle_error_deg: shape.map(|s| deg(s.0)),
         depth_error_mm: shape.map(|s| s.1 * 1e3),
         peak_force_n: peak_n,
+        time_above_f_max_s,
+        peak_commanded_force_n,
         mean_contact_force_n: fs.mean_contact_n,
         collisions: cols.len() as u32,
         collision_peaks_n: cols.iter().map(|c| c.peak_n).collect(),
@@ -648,6 +704,22 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         safe_stop: controller.inner().safe_stop().map(|s| s.reason.clone()),
         trace: obs.trace,
     }
+}
+
+/// The largest force a command asked for in contact over `(X_c, (X_end, F))` samples, N:
+/// `|F| + k max(0, (X_c - X_end) . p)` with `p = -F / |F|` the force's push, where
+/// `|F| >= 1` N (out of contact: none). The safety layer bounds this by `0.95 F_max`.
+pub fn commanded_force(
+    samples: impl IntoIterator<Item = (Vector2<f64>, (Vector2<f64>, Vector2<f64>))>,
+    stiffness_n_m: f64,
+) -> f64 {
+    samples
+        .into_iter()
+        .filter_map(|(xc, (x, f))| {
+            let n = f.norm();
+            (n >= 1.0).then(|| n + stiffness_n_m * (xc - x).dot(&(-f / n)).max(0.0))
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Where a batch of runs is.
@@ -780,7 +852,7 @@ mod tests {
             f
         };
         let seen = |fault: Fault, times: &[f64]| -> Vec<SensorFrame<4, 2>> {
-            let mut inj = Faulty::new((), fault);
+            let mut inj = Faulty::new((), fault, 1e-3);
             times
                 .iter()
                 .map(|&t| {
@@ -818,9 +890,56 @@ mod tests {
         let e = seen(Fault::EncoderBurst, &times);
         assert!(e[2].q.amax() <= 2e-3 && e[3].q.amax() > 0.0 && e[3].q.amax() <= 2e-3);
         assert_eq!(e[4], frame(1.26));
-        // All of them at once.
+        // The object's jump is the world's: no frame changes.
+        assert!(
+            seen(Fault::ObjectJump, &times)
+                .iter()
+                .zip(times)
+                .all(|(f, t)| *f == frame(t))
+        );
+        // All of them at once: the spike arrives 5 ms late with the latency step.
         let a = seen(Fault::All, &times);
-        assert!(a[2].q[0].is_nan() && a[2].f_e[0] < -60.0);
+        assert!(a[2].q[0].is_nan() && a[2].f_e[0] > -60.0 && a[3].f_e[0] < -60.0);
+    }
+
+    #[test]
+    fn the_commanded_force_adds_the_command_depth_past_the_end_along_the_push() {
+        let x = Vector2::new(0.4, 0.0);
+        // A wall ahead along +x pushes back with -x: 5 N measured, the command 1 mm deeper.
+        let f = Vector2::new(-5.0, 0.0);
+        let k = 2e4;
+        let deeper = (x + Vector2::new(1e-3, 0.0), (x, f));
+        assert!((commanded_force([deeper], k) - 25.0).abs() < 1e-9);
+        // A command behind the end (retreating) or sideways asks for the measured force only.
+        let behind = (x - Vector2::new(1e-3, 0.0), (x, f));
+        let sideways = (x + Vector2::new(0.0, 1e-3), (x, f));
+        assert!((commanded_force([behind, sideways], k) - 5.0).abs() < 1e-12);
+        // Out of contact (below 1 N) nothing; the largest sample wins.
+        let free = (x + Vector2::new(0.01, 0.0), (x, Vector2::new(-0.5, 0.0)));
+        assert_eq!(commanded_force([free], k), 0.0);
+        assert!((commanded_force([free, behind, deeper], k) - 25.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_latency_step_delays_the_force_readings_from_its_time_on() {
+        use crate::spec::Fault;
+        use msp_types::SensorFrame;
+        let mut inj = Faulty::new((), Fault::LatencyStep, 1e-3);
+        let reading = |t: f64| Vector2::new(t * 100.0, -t);
+        for i in 0..40 {
+            let t = 0.98 + f64::from(i) * 1e-3;
+            let mut f = SensorFrame::<4, 2>::zeroed(t);
+            f.f_e = reading(t);
+            inj.corrupt(&mut f);
+            if t < Fault::LATENCY_STEP_AT_S - 1e-9 {
+                assert_eq!(f.f_e, reading(t), "before the step, at {t}");
+            } else {
+                let late = reading(t - Fault::LATENCY_STEP_S);
+                assert!((f.f_e - late).norm() < 1e-9, "at {t}: {:?}", f.f_e);
+            }
+        }
+        // Its history never grows past what the delay needs.
+        assert!(inj.history.len() <= inj.history.capacity() && inj.history.capacity() <= 8);
     }
     use msp_types::{Contact, DecisionRecord, Wall};
 

@@ -275,13 +275,20 @@ pub enum Fault {
     VisionOutlier,
     /// From 1.2 s for 10 ms each joint reading off by up to 2 mrad (an encoder burst).
     EncoderBurst,
+    /// From 1.0 s on, the F/T readings arrive 5 ms later than before (a latency step: a
+    /// congested bus or a slower filter).
+    LatencyStep,
+    /// At 1.25 s the object jumps 3 mm sideways within 10 ms (a knock of the platform): a
+    /// fault of the world, not of a sensor, so it may cause a force peak no controller
+    /// prevents.
+    ObjectJump,
     /// Every fault above in one run.
     All,
 }
 
 impl Fault {
     /// Every fault, [`Fault::None`] first.
-    pub const ALL: [Fault; 8] = [
+    pub const ALL: [Fault; 10] = [
         Fault::None,
         Fault::FtSpike,
         Fault::FtBiasStep,
@@ -289,8 +296,21 @@ impl Fault {
         Fault::NanReading,
         Fault::VisionOutlier,
         Fault::EncoderBurst,
+        Fault::LatencyStep,
+        Fault::ObjectJump,
         Fault::All,
     ];
+
+    /// The extra F/T latency of [`Fault::LatencyStep`], s.
+    pub const LATENCY_STEP_S: f64 = 5e-3;
+    /// When [`Fault::LatencyStep`] starts, s.
+    pub const LATENCY_STEP_AT_S: f64 = 1.0;
+    /// The jump of [`Fault::ObjectJump`], m (sideways, across the hole's axis).
+    pub const OBJECT_JUMP_M: [f64; 2] = [0.0, 3e-3];
+    /// When [`Fault::ObjectJump`] starts, s.
+    pub const OBJECT_JUMP_AT_S: f64 = 1.25;
+    /// How long [`Fault::ObjectJump`] takes, s.
+    pub const OBJECT_JUMP_DURATION_S: f64 = 0.01;
 
     /// Its name as written in a scenario file.
     pub fn label(self) -> &'static str {
@@ -302,6 +322,8 @@ impl Fault {
             Fault::NanReading => "nan_reading",
             Fault::VisionOutlier => "vision_outlier",
             Fault::EncoderBurst => "encoder_burst",
+            Fault::LatencyStep => "latency_step",
+            Fault::ObjectJump => "object_jump",
             Fault::All => "all",
         }
     }

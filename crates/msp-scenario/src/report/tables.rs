@@ -241,8 +241,9 @@ pub fn headline(md: &mut String, results: &[RunResult]) {
 
 /// The fault rows: per injected fault, the runs, how many decided Finish and succeeded, the
 /// safety layer's stops and rejected frames, false Finishes (must be 0), the largest torque
-/// sent, the worst peak contact force, the runs whose plant diverged, and the runs that failed
-/// to run (must be 0).
+/// sent, the largest force a command asked for, the worst peak contact force and the longest
+/// time above `F_max`, the runs whose plant diverged, and the runs that failed to run (must be
+/// 0).
 pub(super) fn faults(md: &mut String, results: &[RunResult]) {
     let with: Vec<&RunResult> = results
         .iter()
@@ -254,8 +255,9 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
     md.push_str(
         "## Sensor faults (the controller's frames corrupted before the safety layer)\n\n\
          | fault | runs | Finish | success | safe stops | rejected frames | false Finish | \
-         largest torque sent (N m) | peak contact force (max, N) | diverged | failed to run |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
+         largest torque sent (N m) | largest commanded force (N) | peak contact force (max, N) | \
+         time above F_max (max, ms) | diverged | failed to run |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for fault in crate::spec::Fault::ALL {
         let g: Vec<&RunResult> = with
@@ -269,7 +271,7 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
         let count = |p: &dyn Fn(&RunResult) -> bool| g.iter().filter(|r| p(r)).count();
         let _ = writeln!(
             md,
-            "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             fault.label(),
             g.len(),
             count(&|r| r.time_to_finish_s.is_some()),
@@ -278,7 +280,9 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
             g.iter().map(|r| r.safety.rejected_frames).sum::<u64>(),
             count(&|r| r.false_finish),
             fmt(max(g.iter().map(|r| r.safety.peak_torque_n_m)), 1),
+            fmt(max(g.iter().map(|r| r.peak_commanded_force_n)), 2),
             fmt(max(g.iter().map(|r| r.peak_force_n)), 2),
+            fmt(max(g.iter().map(|r| 1e3 * r.time_above_f_max_s)), 1),
             count(&|r| matches!(r.status, RunStatus::Diverged(_))),
             count(&|r| matches!(r.status, RunStatus::Failed(_))),
         );
