@@ -4,7 +4,8 @@
 //! [`Guarded`] wraps any [`Controller`] (the MSP strategy, the baselines, a drive around
 //! them). Each frame is first checked against what the sensors and the robot can deliver
 //! ([`SafetyLimits`]): finite values, the F/T sensor's range, the joint limits, joint and end
-//! speeds, and no jump between two frames larger than those speeds allow. A frame that fails
+//! speeds, no jump between two frames larger than those speeds allow, and an F/T reading no
+//! older than the sensor's latency and period allow (a stalled stream or a latency step). A frame that fails
 //! is *rejected*: it never reaches the wrapped controller (so neither its estimator nor its
 //! impedance state sees it; its state is exactly what it would be had the frame not come), and
 //! the last command, which left bounded, is repeated. A camera reading whose features lie outside the workspace, or whose capture time is
@@ -23,7 +24,10 @@
 //!
 //! A safe stop holds: a robot commanded by positions is sent its last accepted position; a
 //! torque-commanded arm gets a bounded joint-space hold (`K (q_stop - q) - B q'`) towards the
-//! pose where it stopped, or no torque at all while its readings are not plausible. The reason
+//! pose where it stopped while its joint readings are plausible (whatever the F/T sensor
+//! says), or no torque at all while they are not. The hold's gains must suit the arm: its
+//! damping is stable at the control period `T` only while `B T` stays below about twice the
+//! smallest effective joint inertia (`1 / max_i (M^-1)_ii`). The reason
 //! is kept ([`SafeStop`]); the layer never returns an error and never panics on a frame.
 
 use nalgebra::SVector;
@@ -50,6 +54,10 @@ pub struct SafetyLimits<const N: usize, const D: usize> {
     pub end_speed_m_s: f64,
     /// Slack on the speed tests: a step counts as a jump beyond `factor * speed * dt + 1 um`.
     pub jump_factor: f64,
+    /// The oldest an F/T reading may be when its frame arrives, s (`t - t_force`; the
+    /// sensor's latency plus its period, with slack): an older one is a stalled stream or a
+    /// latency the force loop was not designed for, and a reading from the future is wrong.
+    pub max_force_age_s: f64,
     /// The largest torque each joint may be commanded, N m.
     pub torque_n_m: SVector<f64, N>,
     /// The workspace box, lower corner, m: commanded positions stay inside it, and a camera
@@ -107,6 +115,7 @@ impl<const N: usize, const D: usize> SafetyLimits<N, D> {
         )?;
         check_config("safety.end_speed_m_s", self.end_speed_m_s, 0.0, true)?;
         check_config("safety.jump_factor", self.jump_factor, 1.0, false)?;
+        check_config("safety.max_force_age_s", self.max_force_age_s, 0.0, true)?;
         check_config(
             "safety.command_speed_m_s",
             self.command_speed_m_s,
@@ -294,6 +303,10 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
         if frame.xd_end.amax() > l.end_speed_m_s * l.jump_factor {
             return bad("frame.xd_end".into(), frame.xd_end.amax());
         }
+        let age = frame.t - frame.t_force;
+        if !(-1e-9..=l.max_force_age_s).contains(&age) {
+            return bad("frame.t_force (age)".into(), age);
+        }
         if let Some(last) = &self.last {
             let dt = frame.t - last.t;
             if dt <= 0.0 {
@@ -348,13 +361,28 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
         });
     }
 
+    /// Whether the frame's joint readings are plausible (finite, inside the joint limits, no
+    /// faster than the joints can turn): what a joint-space hold needs, whatever the other
+    /// sensors say.
+    fn joints_plausible(&self, frame: &SensorFrame<N, D>) -> bool {
+        let l = &self.limits;
+        (0..N).all(|i| {
+            let (q, qd) = (frame.q[i], frame.qd[i]);
+            q.is_finite()
+                && qd.is_finite()
+                && q >= l.joint_lower_rad[i]
+                && q <= l.joint_upper_rad[i]
+                && qd.abs() <= l.joint_speed_rad_s * l.jump_factor
+        })
+    }
+
     /// The command while stopped: hold (see the module's documentation).
-    fn hold(&self, frame: &SensorFrame<N, D>, plausible: bool) -> Command<N, D> {
+    fn hold(&self, frame: &SensorFrame<N, D>) -> Command<N, D> {
         let stop = self.stop.as_ref();
         let (q_stop, x_stop) = stop.map_or((frame.q, frame.x_end), |s| (s.q, s.x_end));
         match self.last_command {
             Some(Command::Position(_)) => Command::Position(x_stop),
-            _ if plausible => {
+            _ if self.joints_plausible(frame) => {
                 let l = &self.limits;
                 let tau = (q_stop - frame.q) * l.hold_stiffness_n_m_rad
                     - frame.qd * l.hold_damping_n_m_s_rad;
@@ -457,7 +485,7 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for G
             if plausible {
                 self.last = Some(*frame);
             }
-            return Ok(self.hold(frame, plausible));
+            return Ok(self.hold(frame));
         }
         if let Some(r) = rejection {
             self.counts.rejected_frames += 1;
@@ -469,11 +497,11 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for G
                 };
                 self.last_rejection = Some(r);
                 self.stop_with(reason, frame.t);
-                return Ok(self.hold(frame, false));
+                return Ok(self.hold(frame));
             }
             self.last_rejection = Some(r);
             // Ride it out: the last command again (it left bounded).
-            return Ok(self.last_command.unwrap_or_else(|| self.hold(frame, false)));
+            return Ok(self.last_command.unwrap_or_else(|| self.hold(frame)));
         }
         self.streak = 0;
         self.counts.peak_joint_speed_rad_s =
@@ -491,7 +519,7 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for G
                     },
                     frame.t,
                 );
-                return Ok(self.hold(frame, true));
+                return Ok(self.hold(frame));
             }
         };
         match self.bound(command, frame) {
@@ -501,7 +529,7 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Controller<N, D> for G
             }
             Err(index) => {
                 self.stop_with(StopReason::CommandFault { index }, frame.t);
-                Ok(self.hold(frame, true))
+                Ok(self.hold(frame))
             }
         }
     }
@@ -559,6 +587,7 @@ mod tests {
             joint_speed_rad_s: 2.0,
             end_speed_m_s: 2.0,
             jump_factor: 1.5,
+            max_force_age_s: 0.01,
             torque_n_m: Vector2::new(10.0, 5.0),
             workspace_lower_m: Vector2::repeat(-0.5),
             workspace_upper_m: Vector2::repeat(0.5),
@@ -607,8 +636,14 @@ mod tests {
             ("frame.x_end (jump)", |f| f.x_end[0] = 0.3),
             ("frame.qd[1]", |f| f.qd[1] = -1e4),
             ("frame.xd_end", |f| f.xd_end[0] = 1e300),
-            ("frame.t", |f| f.t = -1.0),
+            ("frame.t", |f| {
+                f.t = -1.0;
+                f.t_force = -1.0;
+            }),
             ("frame.f_e", |f| f.f_e[0] = f64::NAN),
+            // A stalled F/T stream (its reading 20 ms old), and one from the future.
+            ("frame.t_force (age)", |f| f.t_force -= 0.02),
+            ("frame.t_force (age)", |f| f.t_force += 1e-3),
         ] {
             g.inner.command = Command::Torque(Vector2::new(9.0, 9.0));
             let mut bad = frame(1e-3, 0.0);
@@ -626,7 +661,7 @@ mod tests {
             );
             g.streak = 0;
         }
-        assert_eq!(g.counts().rejected_frames, 7);
+        assert_eq!(g.counts().rejected_frames, 9);
         assert!(g.safe_stop().is_none());
     }
 

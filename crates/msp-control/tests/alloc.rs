@@ -86,6 +86,7 @@ fn the_msp_loop_behind_the_safety_layer_allocates_nothing_per_step_after_warm_up
         joint_speed_rad_s: 10.0,
         end_speed_m_s: 1.0,
         jump_factor: 2.0,
+        max_force_age_s: 0.01,
         torque_n_m: Vector2::repeat(50.0),
         workspace_lower_m: Vector2::repeat(-1.0),
         workspace_upper_m: Vector2::repeat(1.0),
@@ -106,6 +107,7 @@ fn the_msp_loop_behind_the_safety_layer_allocates_nothing_per_step_after_warm_up
             for n in from..to {
                 let s = 0.2 + 0.6 * (n as f64 / 4000.0);
                 frame.t = n as f64 * 1e-3;
+                frame.t_force = frame.t;
                 frame.x_end = a + (b - a) * s;
                 frame.q = frame.x_end;
                 frame.f_e = hole.inward_normal(Wall::Ab) * 3.0;

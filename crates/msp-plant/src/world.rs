@@ -440,7 +440,8 @@ pub struct World<R, const N: usize> {
     sensors_cfg: SensorsConfig,
     encoder: EncoderModel<N>,
     enc: Channel<(SVector<f64, N>, SVector<f64, N>)>,
-    ft: Channel<Vector2<f64>>,
+    /// The F/T readings with their capture times.
+    ft: Channel<(f64, Vector2<f64>)>,
     cam: Channel<Option<Vision>>,
     rng: ChaCha8Rng,
     contacts: ContactSet,
@@ -500,7 +501,7 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
             sensors_cfg: config.sensors.clone(),
             encoder,
             enc: Channel::new(enc_p, enc_l, (q0, qd0)),
-            ft: Channel::new(ft_p, ft_l, Vector2::zeros()),
+            ft: Channel::new(ft_p, ft_l, (0.0, Vector2::zeros())),
             cam: Channel::new(cam_p, cam_l, None),
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             contacts: ContactSet::default(),
@@ -841,7 +842,7 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
                 self.force[0] + c.bias_n[0] + noise(&mut self.rng, c.noise_std_n),
                 self.force[1] + c.bias_n[1] + noise(&mut self.rng, c.noise_std_n),
             );
-            self.ft.capture(n, f);
+            self.ft.capture(n, (t, f));
         }
         self.ft.deliver(n);
         if self.sensors_cfg.camera.enabled && self.cam.due(n) && !self.camera_frame_lost() {
@@ -866,7 +867,7 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
             self.x_meas = self.robot.end_position(&qm);
             self.xd_meas = self.robot.end_velocity(&qm, &qdm);
         }
-        let f = *self.ft.held();
+        let (t_force, f) = *self.ft.held();
         self.frame = SensorFrame {
             t,
             q: qm,
@@ -874,6 +875,7 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
             x_end: self.x_meas,
             xd_end: self.xd_meas,
             f_e: f,
+            t_force,
             contact: self.classifier.classify(&f)?,
             vision: *self.cam.held(),
         };

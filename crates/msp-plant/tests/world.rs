@@ -426,8 +426,14 @@ fn latency_delays_exactly_and_rates_hold_between_samples() {
         if k >= 200 {
             let taken = ((k - 200) / 20) * 20;
             assert_eq!(f.f_e, force_truth[taken], "step {k}");
+            // The reading carries the time it was taken: its age is the latency and part of
+            // a sample period.
+            assert!(
+                (f.t_force - w.dt() * taken as f64).abs() < 1e-12,
+                "step {k}"
+            );
         } else {
-            assert_eq!(f.f_e, Vector2::zeros());
+            assert_eq!((f.f_e, f.t_force), (Vector2::zeros(), 0.0));
         }
         if k >= 10 {
             assert_eq!(f.q, q_truth[k - 10]);

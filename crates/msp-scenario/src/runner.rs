@@ -411,14 +411,15 @@ impl<C: Controller<N, 2>, const N: usize> Controller<N, 2> for Releasing<'_, C> 
 struct Faulty<C> {
     inner: C,
     fault: crate::spec::Fault,
-    /// The last F/T reading before a dropout began (held while it lasts).
-    frozen: Option<Vector2<f64>>,
+    /// The last F/T reading before a dropout began, with its capture time (both held while it
+    /// lasts: a stalled stream).
+    frozen: Option<(f64, Vector2<f64>)>,
     /// Frames seen at or after the one-frame faults' time.
     spiked: bool,
     nan_done: bool,
     /// The F/T readings of the last [`crate::spec::Fault::LATENCY_STEP_S`] and a little more,
     /// oldest first (allocated once).
-    history: std::collections::VecDeque<(f64, Vector2<f64>)>,
+    history: std::collections::VecDeque<(f64, (f64, Vector2<f64>))>,
 }
 
 impl<C> Faulty<C> {
@@ -439,21 +440,21 @@ impl<C> Faulty<C> {
         }
     }
 
-    /// The F/T reading `LATENCY_STEP_S` older than the frame at `t` (the oldest kept at
-    /// first), after recording the frame's own.
-    fn delayed(&mut self, t: f64, f_e: Vector2<f64>) -> Vector2<f64> {
+    /// The F/T reading (capture time and value) that arrived `LATENCY_STEP_S` before the frame
+    /// at `t` (the oldest kept at first), after recording the frame's own.
+    fn delayed(&mut self, t: f64, reading: (f64, Vector2<f64>)) -> (f64, Vector2<f64>) {
         use crate::spec::Fault;
         if self.history.len() == self.history.capacity() {
             self.history.pop_front();
         }
-        self.history.push_back((t, f_e));
+        self.history.push_back((t, reading));
         let due = t - Fault::LATENCY_STEP_S;
         self.history
             .iter()
             .rev()
             .find(|(ti, _)| *ti <= due + 1e-12)
             .or_else(|| self.history.front())
-            .map_or(f_e, |(_, f)| *f)
+            .map_or(reading, |(_, r)| *r)
     }
 
     fn inner(&self) -> &C {
@@ -473,8 +474,9 @@ impl<C> Faulty<C> {
         }
         if self.fault.includes(Fault::FtDropout) {
             if (at..at + 0.05).contains(&t) {
-                let held = *self.frozen.get_or_insert(f.f_e);
+                let (t_force, held) = *self.frozen.get_or_insert((f.t_force, f.f_e));
                 f.f_e = held;
+                f.t_force = t_force;
             } else if t < at {
                 self.frozen = None;
             }
@@ -493,9 +495,10 @@ impl<C> Faulty<C> {
         }
         if self.fault.includes(Fault::LatencyStep) {
             // Every frame is recorded; from the step on, the older reading is what arrives.
-            let late = self.delayed(t, f.f_e);
+            let (t_force, late) = self.delayed(t, (f.t_force, f.f_e));
             if t >= Fault::LATENCY_STEP_AT_S {
                 f.f_e = late;
+                f.t_force = t_force;
             }
         }
         if self.fault.includes(Fault::EncoderBurst) && (at..at + 0.01).contains(&t) {
@@ -874,6 +877,10 @@ mod tests {
         let s = seen(Fault::FtSpike, &times);
         assert_eq!(s[2].f_e[0], -65.0);
         assert_eq!((s[1], s[3]), (frame(1.1), frame(1.205)));
+        // A stalled stream from 1.2 s for 50 ms: the reading and its time stop advancing.
+        let d = seen(Fault::FtDropout, &times);
+        assert_eq!((d[2].t_force, d[3].t_force, d[4].t_force), (1.2, 1.2, 1.26));
+        assert_eq!(d[1], frame(1.1));
         // A bias step from 1.0 s on.
         let b = seen(Fault::FtBiasStep, &times);
         assert_eq!(b[0], frame(0.2));
@@ -932,10 +939,19 @@ mod tests {
             f.f_e = reading(t);
             inj.corrupt(&mut f);
             if t < Fault::LATENCY_STEP_AT_S - 1e-9 {
-                assert_eq!(f.f_e, reading(t), "before the step, at {t}");
+                assert_eq!(
+                    (f.f_e, f.t_force),
+                    (reading(t), t),
+                    "before the step, at {t}"
+                );
             } else {
+                // The older reading arrives with its own capture time: the age grows.
                 let late = reading(t - Fault::LATENCY_STEP_S);
                 assert!((f.f_e - late).norm() < 1e-9, "at {t}: {:?}", f.f_e);
+                assert!(
+                    (t - f.t_force - Fault::LATENCY_STEP_S).abs() < 1e-9,
+                    "at {t}"
+                );
             }
         }
         // Its history never grows past what the delay needs.

@@ -89,7 +89,8 @@ pub const PLANAR_TORQUE_LIMIT_N_M: f64 = 1e3;
 /// The safety layer's limits for a run on `N` joints (msp_control::safety): the F/T sensor's
 /// 150 N range; joints within one turn either way; on the UR3 its 360 degrees/s and the end at
 /// most 1 m/s, on the simulated planar arm (no physical rating) 1e3 rad/s and 10 m/s; a jump
-/// factor of 2; the robot's torque limits; a 2 m workspace box about the task frame's
+/// factor of 2; F/T readings at most the sensor's latency and two of its periods old, plus a
+/// control period; the robot's torque limits; a 2 m workspace box about the task frame's
 /// origin; commanded positions at most 0.5 m/s and, in contact, at most as deep as the run's
 /// contact stiffness allows below `F_max`; 10 rejected frames in a row stop the arm.
 pub fn safety_limits<const N: usize>(spec: &RunSpec) -> SafetyLimits<N, 2> {
@@ -102,6 +103,10 @@ pub fn safety_limits<const N: usize>(spec: &RunSpec) -> SafetyLimits<N, 2> {
         joint_speed_rad_s: if ur3 { core::f64::consts::TAU } else { 1e3 },
         end_speed_m_s: if ur3 { 1.0 } else { 10.0 },
         jump_factor: 2.0,
+        // The sensor's latency and two of its periods, and a control period of slack.
+        max_force_age_s: s.ft_latency_s
+            + 2.0 * s.ft_rate_hz.map_or(s.plant_step_s, |r| 1.0 / r)
+            + s.control_period_s,
         torque_n_m: nalgebra::SVector::from_fn(|i, _| {
             if ur3 {
                 UR3_TORQUE_LIMITS_N_M[i.min(5)]
@@ -115,10 +120,20 @@ pub fn safety_limits<const N: usize>(spec: &RunSpec) -> SafetyLimits<N, 2> {
         contact_stiffness_n_m: Some(s.contact_stiffness_n_m),
         f_max_n: 10.0,
         max_rejected_frames: 10,
-        hold_stiffness_n_m_rad: 50.0,
-        hold_damping_n_m_s_rad: 5.0,
+        // The planar arm's hold (the UR3 holds by position): its lightest effective joint
+        // inertia, 1 / max (M^-1)_ii, is about 4e-5 kg m^2 at the insertion postures, so the
+        // damping B keeps B T (M^-1)_ii at 0.24 at T = 50 us (5 N m s/rad made it 6: a
+        // discrete-time instability that drove kilonewtons after a stop in contact); K is
+        // about critical for the proximal joints. A soft hold: about 60 N/m at the tool.
+        hold_stiffness_n_m_rad: PLANAR_HOLD_STIFFNESS_N_M_RAD,
+        hold_damping_n_m_s_rad: PLANAR_HOLD_DAMPING_N_M_S_RAD,
     }
 }
+
+/// The planar arm's joint-space hold stiffness after a safe stop, N m/rad.
+pub const PLANAR_HOLD_STIFFNESS_N_M_RAD: f64 = 10.0;
+/// The planar arm's joint-space hold damping after a safe stop, N m s/rad.
+pub const PLANAR_HOLD_DAMPING_N_M_S_RAD: f64 = 0.2;
 
 /// The resolved numbers of a [`Setting`].
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -35,6 +35,9 @@ pub struct SensorFrame<const N: usize, const D: usize> {
     pub xd_end: SVector<f64, D>,
     /// Measured contact force `F_e` on the tool (the environment's reaction), N.
     pub f_e: SVector<f64, D>,
+    /// When `f_e` was measured, s (its sample's capture time, on the clock of `t`): a reading
+    /// that stops advancing is a stalled stream, one too old a latency beyond the force loop's.
+    pub t_force: f64,
     /// What the force says the tool touches, from [`crate::WallClassifier`] applied to `f_e`.
     pub contact: Option<Contact>,
     /// The latest camera reading, when the camera sees the hole (`d_r > d_v`).
@@ -52,6 +55,7 @@ impl<const N: usize, const D: usize> SensorFrame<N, D> {
             x_end: SVector::zeros(),
             xd_end: SVector::zeros(),
             f_e: SVector::zeros(),
+            t_force: t,
             contact: None,
             vision: None,
         }
@@ -68,6 +72,7 @@ impl<const N: usize, const D: usize> SensorFrame<N, D> {
         check_all_finite("frame.x_end", self.x_end.iter())?;
         check_all_finite("frame.xd_end", self.xd_end.iter())?;
         check_all_finite("frame.f_e", self.f_e.iter())?;
+        check_finite("frame.t_force", self.t_force)?;
         if let Some(v) = &self.vision {
             check_finite("frame.vision.t_capture", v.t_capture)?;
             check_all_finite("frame.vision.features", v.features.iter())?;
