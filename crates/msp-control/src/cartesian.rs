@@ -155,6 +155,11 @@ impl<R: Robot<N, D>, const N: usize, const D: usize> CartesianController<R, N, D
         self.target + self.reference().motion().x
     }
 
+    /// The inner loop that turns `X_c` into the command.
+    pub fn inner_loop(&self) -> &InnerLoop<N, D> {
+        &self.inner
+    }
+
     /// The robot model the controller was built with.
     pub fn robot(&self) -> &R {
         &self.robot

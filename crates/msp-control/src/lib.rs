@@ -47,7 +47,9 @@ pub use pliability::{CartesianReference, ImpedanceParams, PliabilityModel, Refer
 pub use safety::{Guarded, Rejection, SafeStop, SafetyCounts, SafetyLimits, StopReason};
 pub use search::{FaceSearch, FaceSearchConfig, SearchStep};
 pub use second_order::SecondOrder;
-pub use sliding::{ContactCompensation, SlidingMode, SlidingModeGains, SlidingState, m_bar_69};
+pub use sliding::{
+    ContactCompensation, NominalInertia, SlidingMode, SlidingModeGains, SlidingState, m_bar_69,
+};
 pub use spiral::{SpiralParams, SpiralPhase, SpiralSearch};
 pub use stability::ForceLoop;
 pub use strategy::{

@@ -10,6 +10,8 @@
 //!              + (I - J^+ J) (-k_n q-dot - k_p (q - q_rest)) ]  -  J^T F_e
 //! ```
 //!
+//! `M-bar` is the constant of (69) ([`NominalInertia::Constant`]) or the robot model's own
+//! `M(q)` at each step ([`NominalInertia::Model`], the practice for a torque-controlled arm).
 //! `J^+ = J^T (J J^T + rho^2 I)^-1` is the (damped) pseudo-inverse; `rho = 0` gives the paper's
 //! `J^T (J J^T)^-1`. `sat` is the boundary layer of width `phi` that replaces `sign(S)` against
 //! chattering. The null-space term keeps the redundant arm (4 joints, 2-D task) from drifting
@@ -127,12 +129,28 @@ pub struct SlidingState<const D: usize> {
     pub s: SVector<f64, D>,
 }
 
+/// Where the nominal inertia `M-bar` of (66) comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NominalInertia {
+    /// A constant matrix, as (69) prints it: `M-bar = diag(0.005, 0.0015, 0.0015, 0.01)`.
+    Constant,
+    /// The robot model's own `M(q)` at each step ([`msp_types::Robot::model_inertia`]: a
+    /// description with link masses, which may differ from the plant's), the constant where
+    /// the model has none. The usual practice for a torque-controlled arm: the loop's gain
+    /// `J M^-1 M-bar J^+` stays near the identity at every posture, where a constant one
+    /// leaves it anywhere from 0.7 to 11 over the insertion postures of the planar arm (and
+    /// the null space's near 200), beyond what `lambda T = 0.1` tolerates.
+    Model,
+}
+
 /// The sliding-mode controller of (63)-(66) with its nominal inertia `M-bar` (69).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SlidingMode<const N: usize, const D: usize> {
     gains: SlidingModeGains<D>,
     m_bar: SMatrix<f64, N, N>,
     q_rest: SVector<f64, N>,
+    inertia: NominalInertia,
 }
 
 impl<const N: usize, const D: usize> SlidingMode<N, D> {
@@ -159,7 +177,21 @@ impl<const N: usize, const D: usize> SlidingMode<N, D> {
             gains,
             m_bar,
             q_rest,
+            inertia: NominalInertia::Constant,
         })
+    }
+
+    /// The same controller taking `M-bar` from `inertia` ([`NominalInertia::Model`]: the
+    /// robot model's `M(q)`, `m_bar` where it has none).
+    #[must_use]
+    pub fn with_inertia(mut self, inertia: NominalInertia) -> Self {
+        self.inertia = inertia;
+        self
+    }
+
+    /// Where `M-bar` comes from.
+    pub fn inertia(&self) -> NominalInertia {
+        self.inertia
     }
 
     /// The gains.
@@ -207,7 +239,11 @@ impl<const N: usize, const D: usize> SlidingMode<N, D> {
             ContactCompensation::AsPrinted => j.transpose() * frame.f_e,
             ContactCompensation::Off => SVector::zeros(),
         };
-        Ok((self.m_bar * qdd + contact, SlidingState { e, s }))
+        let m_bar = match self.inertia {
+            NominalInertia::Constant => self.m_bar,
+            NominalInertia::Model => robot.model_inertia(q).unwrap_or(self.m_bar),
+        };
+        Ok((m_bar * qdd + contact, SlidingState { e, s }))
     }
 }
 
@@ -235,6 +271,45 @@ mod tests {
             boundary_layer: 0.05,
             ..SlidingModeGains::paper().with_lambda(200.0)
         }
+    }
+
+    /// The stage with a model inertia that grows with `q[0]`.
+    struct HeavyStage;
+
+    impl Robot<2, 2> for HeavyStage {
+        fn end_position(&self, q: &Vector2<f64>) -> Vector2<f64> {
+            Stage.end_position(q)
+        }
+        fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+            Stage.jacobian(q)
+        }
+        fn jacobian_dot(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Matrix2<f64> {
+            Stage.jacobian_dot(q, qd)
+        }
+        fn model_inertia(&self, q: &Vector2<f64>) -> Option<Matrix2<f64>> {
+            Some(Matrix2::from_diagonal(&Vector2::new(1.0 + q[0], 4.0)))
+        }
+    }
+
+    #[test]
+    fn the_model_inertia_replaces_the_constant_where_the_robot_has_one() {
+        let m_bar = Matrix2::from_diagonal(&Vector2::new(2.0, 3.0));
+        let constant = SlidingMode::new(gains(), m_bar, Vector2::zeros()).unwrap();
+        let model = constant.clone().with_inertia(NominalInertia::Model);
+        assert_eq!(model.inertia(), NominalInertia::Model);
+        let cmd = CartesianReference {
+            x: Vector2::new(0.5 + 1e-4, 0.0),
+            xd: Vector2::zeros(),
+            xdd: Vector2::new(0.5, 0.2),
+        };
+        let f = frame(Vector2::new(0.5, 0.0), Vector2::zeros(), Vector2::zeros());
+        let (tc, _) = constant.torque(&HeavyStage, &f, &cmd).unwrap();
+        let (tm, _) = model.torque(&HeavyStage, &f, &cmd).unwrap();
+        // The same acceleration scaled by each inertia: 2 and 3 against 1.5 and 4.
+        assert!((tm[0] / tc[0] - 1.5 / 2.0).abs() < 1e-12, "{tm} {tc}");
+        assert!((tm[1] / tc[1] - 4.0 / 3.0).abs() < 1e-12, "{tm} {tc}");
+        // A robot without a model inertia keeps the constant.
+        assert_eq!(model.torque(&Stage, &f, &cmd).unwrap().0, tc);
     }
 
     #[test]

@@ -395,6 +395,11 @@ impl<const N: usize> PlanarArm<N> {
 }
 
 impl<const N: usize> Robot<N, 2> for PlanarArm<N> {
+    /// Its own `M(q)`: the arm's description carries its links' masses and inertias.
+    fn model_inertia(&self, q: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        Some(Dynamics::mass_matrix(self, q))
+    }
+
     /// `X_end = sum_j l_j (cos theta_j, sin theta_j)`.
     fn end_position(&self, q: &SVector<f64, N>) -> Vector2<f64> {
         let cs = Self::absolute(q);
@@ -579,6 +584,13 @@ mod tests {
         let p = a.joint_positions(&Vector4::new(core::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.0));
         assert!((p[1] - Vector2::new(0.0, 0.14)).norm() < 1e-12);
         assert!((p[4] - Vector2::new(0.0, 0.46)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_arm_model_carries_its_own_mass_matrix() {
+        let a = Arm4::default();
+        let q = Vector4::new(-0.5, 1.4, -1.1, 0.2);
+        assert_eq!(a.model_inertia(&q), Some(a.mass_matrix(&q)));
     }
 
     #[test]

@@ -13,9 +13,9 @@ use rand::rngs::Xoshiro256PlusPlus;
 use msp_control::{
     ApproachConfig, CartesianController, Compliance, ControlError, CorrectionPlacement,
     ExplorationRecord, GuardedApproach, InnerLoop, MotionConfig, MspConfig, MspController,
-    PliabilityModel, ReferenceFilter, ServoFilter, SlidingDrive, SlidingMode, SlidingModeGains,
-    SpiralParams, SpiralSearch, VariableImpedance, VariableImpedanceParams, guard_depth,
-    mouth_guard_depth,
+    NominalInertia, PliabilityModel, ReferenceFilter, ServoFilter, SlidingDrive, SlidingMode,
+    SlidingModeGains, SpiralParams, SpiralSearch, VariableImpedance, VariableImpedanceParams,
+    guard_depth, mouth_guard_depth,
 };
 use msp_estimate::{Integration, SamplerKind};
 use msp_plant::{Arm4, PlantRobot, WorkpieceConfig, World, WorldConfig, planar_world_at};
@@ -27,7 +27,8 @@ use msp_ur3::{PlanarUr3, Ur3Plant, ur3_world_at};
 use crate::error::{Result, ScenarioError};
 use crate::setting::ControlSetting;
 use crate::spec::{
-    ErrorAxis, Fault, Method, Placement, RunSpec, Sampler, Start, Uncertainty, Weighting, Workpiece,
+    ErrorAxis, Fault, Inertia, Method, Placement, RunSpec, Sampler, Start, Uncertainty, Weighting,
+    Workpiece,
 };
 
 /// The task of every run: preload 5 N (5.1.1), `F_d` of the setting, `F_max` 10 N.
@@ -410,22 +411,52 @@ pub fn build(spec: &RunSpec) -> Result<(World<Arm4, 4>, RunController)> {
     let world = planar_world_at(&world_config(spec), start_offset(spec)?)
         .map_err(|e| build_error(spec, "world", &e))?;
     let q0 = world.frame().q;
+    let (inertia, model) = match spec.inertia {
+        Inertia::Model => (
+            NominalInertia::Model,
+            model_arm(world.robot()).map_err(|e| build_error(spec, "arm model", &e))?,
+        ),
+        Inertia::Paper => (NominalInertia::Constant, world.robot().clone()),
+    };
     let sliding = SlidingMode::new(SlidingModeGains::paper().with_lambda(s.lambda), s.m_bar, q0)
-        .map_err(|e| build_error(spec, "sliding mode", &e))?;
+        .map_err(|e| build_error(spec, "sliding mode", &e))?
+        .with_inertia(inertia);
     let inner = if s.drive_period_s.is_some() {
         InnerLoop::PositionServo
     } else {
         InnerLoop::SlidingMode(sliding.clone())
     };
-    let controller = controller(spec, &world, world.robot().clone(), &inner)?;
+    let controller = controller(spec, &world, model.clone(), &inner)?;
     let controller = match s.drive_period_s {
         None => RunController::Direct(controller),
         Some(period) => RunController::Driven(Box::new(
-            SlidingDrive::new(world.robot().clone(), sliding, controller, period)
+            SlidingDrive::new(model, sliding, controller, period)
                 .map_err(|e| build_error(spec, "drive", &e))?,
         )),
     };
     Ok((world, controller))
+}
+
+/// The mass error of the controller's model of the planar arm: its links this much heavier
+/// than the plant's.
+pub const MODEL_MASS_ERROR: f64 = 0.10;
+/// The inertia error of the controller's model: its links' own inertias this much lighter.
+pub const MODEL_INERTIA_ERROR: f64 = 0.10;
+
+/// The controller's model of the planar arm `plant`: the same kinematics (a controller knows
+/// its arm's geometry), the link masses [`MODEL_MASS_ERROR`] heavier and their inertias
+/// [`MODEL_INERTIA_ERROR`] lighter, so the inner loop's `M(q)` ([`Inertia::Model`]) is a
+/// description's, never the plant's own.
+///
+/// # Errors
+/// The arm's error if the perturbed arm is rejected (it never is for a valid plant).
+pub fn model_arm(plant: &Arm4) -> core::result::Result<Arm4, msp_plant::PlantError> {
+    let mut c = msp_plant::ArmConfig::from(plant.clone());
+    for l in &mut c.links {
+        l.mass_kg *= 1.0 + MODEL_MASS_ERROR;
+        l.inertia_kg_m2 *= 1.0 - MODEL_INERTIA_ERROR;
+    }
+    Arm4::try_from(c)
 }
 
 /// The world and the controller of a run on a UR3 ([`crate::spec::RobotKind`]): the UR3 of
@@ -546,4 +577,48 @@ fn controller<P: PlantRobot<N>, R: Robot<N, 2> + Clone, const N: usize>(
             AnyController::Spiral(Box::new(c))
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msp_types::Dynamics as _;
+    use nalgebra::Vector4;
+
+    #[test]
+    fn the_arm_model_has_the_plants_kinematics_and_other_masses() {
+        let plant = Arm4::default();
+        let model = model_arm(&plant).unwrap();
+        let q = Vector4::new(-0.6, 1.5, -1.1, 0.2);
+        assert_eq!(model.end_position(&q), plant.end_position(&q));
+        assert_eq!(model.jacobian(&q), plant.jacobian(&q));
+        let (mp, mm) = (plant.mass_matrix(&q), model.mass_matrix(&q));
+        // Heavier links, lighter own inertias: every entry off, none by more than 10 %.
+        for (p, m) in mp.iter().zip(mm.iter()) {
+            assert!(*m != *p && ((m - p) / p).abs() <= 0.1 + 1e-12, "{p} {m}");
+        }
+    }
+
+    #[test]
+    fn the_inertia_of_a_run_chooses_the_inner_loops_m_bar() {
+        let paper = RunSpec::default();
+        assert_eq!(paper.inertia, Inertia::Paper);
+        let model = RunSpec {
+            inertia: Inertia::Model,
+            ..RunSpec::default()
+        };
+        for (spec, expected) in [
+            (paper, NominalInertia::Constant),
+            (model, NominalInertia::Model),
+        ] {
+            let (_, c) = build(&spec).unwrap();
+            let RunController::Direct(AnyController::Msp(m)) = c else {
+                panic!("the default run is MSP, direct")
+            };
+            let InnerLoop::SlidingMode(s) = m.inner().inner_loop() else {
+                panic!("the scaled setting's inner loop is the sliding mode")
+            };
+            assert_eq!(s.inertia(), expected);
+        }
+    }
 }

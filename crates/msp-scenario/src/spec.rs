@@ -373,6 +373,26 @@ pub enum Uncertainty {
     PerCorner,
 }
 
+/// Where the planar arm's inner loop takes its nominal inertia `M-bar` from (66).
+///
+/// The practice of a torque-controlled arm is the model; the matrix keeps (69) as its
+/// default until the strategy is re-tuned on the model's loop (`docs/equations.md`, (69)):
+/// the model removes every inner-loop runaway and divergence but, at today's tuning, passes
+/// more F/T noise into the contact force and loses 25 of 1339 runs.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Inertia {
+    /// The constant `M-bar` of (69) as printed (the default).
+    #[default]
+    Paper,
+    /// The controller's model of the arm, `M(q)` at each step, with its masses 10 % heavier
+    /// and its link inertias 10 % lighter than the plant's
+    /// (`msp_control::NominalInertia::Model`).
+    Model,
+}
+
 /// Where the tool starts.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
@@ -451,6 +471,10 @@ pub struct RunSpec {
     /// A sensor fault injected into the controller's frames ([`Fault`]; none by default).
     #[serde(default, skip_serializing_if = "is_no_fault")]
     pub fault: Fault,
+    /// The planar arm's nominal inertia in its inner loop ([`Inertia`]; (69) by default; the
+    /// UR3 runs its own servo).
+    #[serde(default, skip_serializing_if = "is_paper_inertia")]
+    pub inertia: Inertia,
     /// Memory adjustment (16)-(35) on.
     pub mac: bool,
     /// Inertia thinking (36)-(45) on.
@@ -540,6 +564,8 @@ struct RawRunSpec {
     observe_motion: bool,
     #[serde(default)]
     fault: Fault,
+    #[serde(default)]
+    inertia: Inertia,
     mac: bool,
     itc: bool,
     weighting: Weighting,
@@ -596,6 +622,7 @@ impl TryFrom<RawRunSpec> for RunSpec {
             placement: r.placement,
             uncertainty: r.uncertainty,
             observe_motion: r.observe_motion,
+            inertia: r.inertia,
             fault: r.fault,
             mac: r.mac,
             itc: r.itc,
@@ -624,6 +651,10 @@ impl TryFrom<RawRunSpec> for RunSpec {
 
 fn one() -> u32 {
     1
+}
+
+fn is_paper_inertia(i: &Inertia) -> bool {
+    *i == Inertia::Paper
 }
 
 fn is_no_fault(f: &Fault) -> bool {
@@ -675,6 +706,7 @@ impl Default for RunSpec {
             placement: Placement::Target,
             uncertainty: Uncertainty::Rigid,
             observe_motion: true,
+            inertia: Inertia::Paper,
             fault: Fault::None,
             mac: true,
             itc: true,

@@ -23,6 +23,13 @@ pub trait Robot<const N: usize, const D: usize> {
     /// Its time derivative `J-dot(q, q-dot)`.
     fn jacobian_dot(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SMatrix<f64, D, N>;
 
+    /// The model's joint-space inertia at `q`, when this kinematic model carries one (a
+    /// robot description with link masses): a controller's nominal inertia, which may differ
+    /// from the plant's true `M(q)`. `None` (the default): kinematics only.
+    fn model_inertia(&self, _q: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        None
+    }
+
     /// End velocity `X-dot_end = J q-dot`.
     fn end_velocity(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SVector<f64, D> {
         self.jacobian(q) * qd

@@ -45,6 +45,14 @@ pub(super) fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
         ("motion observed first", on(s.observe_motion).to_owned()),
         ("fault", s.fault.label().to_owned()),
         (
+            "inner loop's M-bar",
+            match s.inertia {
+                crate::spec::Inertia::Model => "arm model's M(q)",
+                crate::spec::Inertia::Paper => "(69) as printed",
+            }
+            .to_owned(),
+        ),
+        (
             "corrections on",
             match s.placement {
                 crate::spec::Placement::Target => "target",
