@@ -2,7 +2,9 @@
 //!
 //! Reads JSON Lines `{"q": [4], "qd": [4]}` on standard input and writes one line
 //! `{"M": [[4] x 4], "c": [4], "g": [4]}` per input: the inertia matrix `M(q)`, the Coriolis
-//! and centrifugal torques `C(q, qd) qd` and the gravity torques `G(q)` of (57).
+//! and centrifugal torques `C(q, qd) qd` and the gravity torques `G(q)` of (57). A line that
+//! does not parse, or whose terms overflow, is answered `{"error": "..."}` and the next line
+//! is read: every line gets one answer, and no number is ever printed as `null`.
 //!
 //! ```text
 //! cargo run -p msp-plant --example dynamics -- [--gravity] [--describe]
@@ -36,6 +38,35 @@ struct Terms {
     m: [[f64; 4]; 4],
     c: [f64; 4],
     g: [f64; 4],
+}
+
+#[derive(Serialize)]
+struct Failure {
+    error: String,
+}
+
+/// The terms at one input line's state, or why not.
+fn answer(arm: &Arm4, n: usize, line: &str) -> Result<Terms, String> {
+    let s: State = serde_json::from_str(line).map_err(|e| format!("input line {n}: {e}"))?;
+    let q = Vector4::from(s.q);
+    let qd = Vector4::from(s.qd);
+    let m = arm.mass_matrix(&q);
+    let c = arm.coriolis_torque(&q, &qd);
+    let g = arm.gravity(&q);
+    if m.iter()
+        .chain(c.iter())
+        .chain(g.iter())
+        .any(|v| !v.is_finite())
+    {
+        return Err(format!(
+            "input line {n}: the terms overflow at this state (a velocity too large)"
+        ));
+    }
+    Ok(Terms {
+        m: core::array::from_fn(|i| core::array::from_fn(|j| m[(i, j)])),
+        c: c.into(),
+        g: g.into(),
+    })
 }
 
 #[derive(Serialize)]
@@ -92,19 +123,10 @@ fn main() -> Result<(), Box<dyn Error>> {
         if line.trim().is_empty() {
             continue;
         }
-        let s: State =
-            serde_json::from_str(&line).map_err(|e| format!("input line {}: {e}", n + 1))?;
-        let q = Vector4::from(s.q);
-        let qd = Vector4::from(s.qd);
-        let m = arm.mass_matrix(&q);
-        let c = arm.coriolis_torque(&q, &qd);
-        let g = arm.gravity(&q);
-        let terms = Terms {
-            m: core::array::from_fn(|i| core::array::from_fn(|j| m[(i, j)])),
-            c: c.into(),
-            g: g.into(),
-        };
-        serde_json::to_writer(&mut out, &terms)?;
+        match answer(&arm, n + 1, &line) {
+            Ok(terms) => serde_json::to_writer(&mut out, &terms)?,
+            Err(error) => serde_json::to_writer(&mut out, &Failure { error })?,
+        }
         writeln!(out)?;
     }
     out.flush()?;

@@ -73,6 +73,15 @@ fn answer(arm: &UrDynamics, line: &str) -> Result<Terms, String> {
     let m = arm.mass_matrix(&q);
     let c = arm.coriolis_matrix(&q, &qd) * qd;
     let g = arm.gravity(&q);
+    // JSON has no NaN or infinity (serde_json would print `null`): an overflowing state is an
+    // error line, never a number that is not one.
+    if m.iter()
+        .chain(c.iter())
+        .chain(g.iter())
+        .any(|v| !v.is_finite())
+    {
+        return Err("the terms overflow at this state (a velocity too large)".into());
+    }
     Ok(Terms {
         m: core::array::from_fn(|i| core::array::from_fn(|j| m[(i, j)])),
         c: c.into(),
