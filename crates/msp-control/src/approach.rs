@@ -81,7 +81,7 @@ pub fn mouth_guard_depth(belief: &FeatureBelief, config: &ApproachConfig) -> Res
 
 /// Settings of the guarded approach.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields, default, remote = "Self")]
 pub struct ApproachConfig {
     /// Largest speed of the reference in free space, before the guard depth, m/s.
     pub free_speed_m_s: f64,
@@ -103,6 +103,8 @@ pub struct ApproachConfig {
     /// face beside the mouth).
     pub align_tolerance_m: f64,
 }
+
+msp_types::validated_serde!(ApproachConfig);
 
 impl Default for ApproachConfig {
     /// 100 mm/s in free space, braking at 0.5 m/s^2 to 20 mm/s near and in contact, 5 mm

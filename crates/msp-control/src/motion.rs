@@ -25,7 +25,7 @@ use crate::pliability::CartesianReference;
 
 /// What the controller is told of the object's motion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, remote = "Self")]
 pub struct MotionConfig {
     /// The platform's frequency `f`, Hz.
     pub frequency_hz: f64,
@@ -55,6 +55,8 @@ pub struct MotionConfig {
     #[serde(default = "default_vision_gap_s")]
     pub vision_gap_s: f64,
 }
+
+msp_types::validated_serde!(MotionConfig);
 
 fn default_converged_speed_std_m_s() -> f64 {
     8e-3
@@ -129,7 +131,7 @@ impl MotionConfig {
 /// object's motion through the filter's inverse ([`ServoFilter::inverse`]), so that the arm,
 /// not the command, follows the object.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, remote = "Self")]
 pub struct ServoFilter {
     /// The filter's gain `k`, 1/s^2.
     pub gain_per_s2: f64,
@@ -138,6 +140,8 @@ pub struct ServoFilter {
     /// How long each command is held, s (it lags the command by half of it on average).
     pub hold_s: f64,
 }
+
+msp_types::validated_serde!(ServoFilter);
 
 impl ServoFilter {
     /// Checks every value.

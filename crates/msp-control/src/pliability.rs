@@ -20,6 +20,7 @@ use crate::second_order::SecondOrder;
 
 /// Diagonal impedance parameters `M_d`, `B_d`, `K_d` of (61), one entry per task axis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, remote = "Self")]
 pub struct ImpedanceParams<const D: usize> {
     /// Inertia `M_d`, kg.
     pub m_d: SVector<f64, D>,
@@ -28,6 +29,8 @@ pub struct ImpedanceParams<const D: usize> {
     /// Stiffness `K_d`, N/m.
     pub k_d: SVector<f64, D>,
 }
+
+msp_types::validated_serde!(ImpedanceParams<const D: usize>);
 
 impl<const D: usize> ImpedanceParams<D> {
     /// The simulation values of 5.1.1: `M_d = 1e-7`, `B_d = 5.05`, `K_d = 1500` on every axis.

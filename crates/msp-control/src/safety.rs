@@ -39,7 +39,7 @@ use crate::error::{ControlError, Result, check_config};
 
 /// What the sensors and the robot can deliver, and the bounds on the commands.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, remote = "Self")]
 pub struct SafetyLimits<const N: usize, const D: usize> {
     /// The F/T sensor's range on each axis, N: a reading beyond it is an overload.
     pub ft_range_n: f64,
@@ -79,6 +79,8 @@ pub struct SafetyLimits<const N: usize, const D: usize> {
     /// The hold's joint damping, N m s/rad.
     pub hold_damping_n_m_s_rad: f64,
 }
+
+msp_types::validated_serde!(SafetyLimits<const N: usize, const D: usize>);
 
 impl<const N: usize, const D: usize> SafetyLimits<N, D> {
     /// Checks every value.

@@ -21,7 +21,7 @@ use crate::error::{Result, check_config};
 
 /// Settings of the face search.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields, default, remote = "Self")]
 pub struct FaceSearchConfig {
     /// Search at all.
     pub enabled: bool,
@@ -51,6 +51,8 @@ pub struct FaceSearchConfig {
     /// How many searches one task may start.
     pub max_searches: u32,
 }
+
+msp_types::validated_serde!(FaceSearchConfig);
 
 impl Default for FaceSearchConfig {
     /// On; the face when 5 mm plus 3 standard deviations short of `B`; legs growing by 2 mm

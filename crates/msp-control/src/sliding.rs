@@ -39,6 +39,7 @@ pub enum ContactCompensation {
 
 /// Gains of (64)-(68) and the additions that make (66) usable on a redundant arm.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, remote = "Self")]
 pub struct SlidingModeGains<const D: usize> {
     /// `lambda` of (64), 1/s (the paper: 50000 on each axis, (67)).
     pub lambda: SVector<f64, D>,
@@ -57,6 +58,8 @@ pub struct SlidingModeGains<const D: usize> {
     /// The contact term of (66).
     pub contact: ContactCompensation,
 }
+
+msp_types::validated_serde!(SlidingModeGains<const D: usize>);
 
 impl<const D: usize> SlidingModeGains<D> {
     /// The paper's gains (67)-(68): `lambda = 50000`, `A = 20`, `K-hat = 7000`, with a

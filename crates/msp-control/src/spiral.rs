@@ -27,7 +27,7 @@ use crate::error::{ControlError, Result, check_config};
 
 /// Parameters of the spiral search.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields, default, remote = "Self")]
 pub struct SpiralParams {
     /// Speed of the target along the insertion axis while approaching, m/s.
     pub approach_speed_m_s: f64,
@@ -46,6 +46,8 @@ pub struct SpiralParams {
     /// How long the seated condition must hold, s.
     pub dwell_s: f64,
 }
+
+msp_types::validated_serde!(SpiralParams);
 
 impl Default for SpiralParams {
     /// 20 mm/s approach, 2 N contact (the paper's noise filter), 1 mm pitch at 2 Hz

@@ -43,7 +43,7 @@ use crate::search::{FaceSearch, FaceSearchConfig, SearchStep};
 
 /// When an exploration happens.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields, default, remote = "Self")]
 pub struct ExplorationConfig {
     /// Force magnitude that starts a contact episode, N (the paper filters contacts below
     /// 2 N as noise, 5.2.3).
@@ -90,6 +90,8 @@ pub struct ExplorationConfig {
     /// not dozens).
     pub min_interval_s: f64,
 }
+
+msp_types::validated_serde!(ExplorationConfig);
 
 impl Default for ExplorationConfig {
     /// 2 N on, 1 N off, the axial force (low-passed with a 5 ms time constant) settled within
@@ -195,7 +197,7 @@ pub enum CorrectionPlacement {
 
 /// Every setting of the MSP strategy.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields, default, remote = "Self")]
 pub struct MspConfig {
     /// The estimator (4)-(15).
     pub estimator: EstimatorConfig,
@@ -246,6 +248,38 @@ pub struct MspConfig {
     /// `None` (the default): the motion as it is. The object's velocity the contact detection
     /// compares against is the present one either way.
     pub servo_feedforward: Option<ServoFilter>,
+}
+
+msp_types::validated_serde!(MspConfig);
+
+impl MspConfig {
+    /// Checks every value (the nested configs with their own checks).
+    ///
+    /// # Errors
+    /// [`ControlError::Config`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        self.exploration.validate()?;
+        check_config("msp.failure_widening", self.failure_widening, 1.0, false)?;
+        check_config("msp.retreat_m", self.retreat_m, 0.0, false)?;
+        check_config("msp.max_std_m", self.max_std_m, 0.0, true)?;
+        check_config("msp.tare_s", self.tare_s, 0.0, false)?;
+        self.face_search.validate()?;
+        check_config("msp.retract_m", self.retract_m, 0.0, false)?;
+        if let Some(f) = &self.servo_feedforward {
+            f.validate()?;
+        }
+        if let Some(m) = &self.motion {
+            m.validate()?;
+        }
+        if self.finish_gate_sigmas.is_nan() || self.finish_gate_sigmas <= 0.0 {
+            return Err(ControlError::Config {
+                field: "msp.finish_gate_sigmas".into(),
+                value: self.finish_gate_sigmas,
+                requirement: "must be > 0 (infinity for no gate)",
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Default for MspConfig {
@@ -443,23 +477,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         initial: FeatureBelief,
         rng: G,
     ) -> Result<Self> {
-        config.exploration.validate()?;
-        check_config("msp.failure_widening", config.failure_widening, 1.0, false)?;
-        check_config("msp.retreat_m", config.retreat_m, 0.0, false)?;
-        check_config("msp.max_std_m", config.max_std_m, 0.0, true)?;
-        check_config("msp.tare_s", config.tare_s, 0.0, false)?;
-        config.face_search.validate()?;
-        check_config("msp.retract_m", config.retract_m, 0.0, false)?;
-        if let Some(f) = &config.servo_feedforward {
-            f.validate()?;
-        }
-        if config.finish_gate_sigmas.is_nan() || config.finish_gate_sigmas <= 0.0 {
-            return Err(ControlError::Config {
-                field: "msp.finish_gate_sigmas".into(),
-                value: config.finish_gate_sigmas,
-                requirement: "must be > 0 (infinity for no gate)",
-            });
-        }
+        config.validate()?;
         let initial_target = Vector2::new(initial.mean()[2], initial.mean()[3]);
         let initial_target_precision = initial
             .covariance()

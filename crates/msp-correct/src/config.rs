@@ -41,7 +41,7 @@ pub enum SlideAnchor {
 /// Configuration of a [`crate::Corrector`]; validated by [`CorrectorConfig::validate`] and
 /// by [`crate::Corrector::new`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields, default, remote = "Self")]
 pub struct CorrectorConfig {
     /// Run the memory adjustment correction (16)-(35). When off, the estimate's own shape is
     /// kept and no history is recorded.
@@ -75,6 +75,8 @@ pub struct CorrectorConfig {
     /// Where rule 2 slides from.
     pub slide_anchor: SlideAnchor,
 }
+
+msp_types::validated_serde!(CorrectorConfig);
 
 impl Default for CorrectorConfig {
     fn default() -> Self {
@@ -146,6 +148,17 @@ impl CorrectorConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_invalid_config_is_refused_as_it_is_read_naming_the_field() {
+        let mut json = serde_json::to_value(CorrectorConfig::default()).unwrap();
+        json["reference_credibility"] = serde_json::json!(1.5);
+        let e = serde_json::from_value::<CorrectorConfig>(json).unwrap_err();
+        assert!(
+            e.to_string().contains("config.reference_credibility"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn default_is_valid_and_round_trips_through_json() {

@@ -62,3 +62,54 @@ struct ReadmeDoctests;
 
 /// The linear-algebra crate the types are built on, re-exported so users match its version.
 pub use nalgebra;
+
+/// `Serialize` and a validating `Deserialize` for a config that derives both with
+/// `#[serde(remote = "Self")]` (which makes the derived code inherent functions): a value
+/// read from a file is checked by its `validate()` before anyone sees it, and an invalid one
+/// is a deserialisation error naming the field and value. The crate calling it depends on
+/// serde; `validate()` returns a `Result` whose error is `Display`.
+///
+/// ```
+/// use serde::{Deserialize, Serialize};
+///
+/// #[derive(Debug, PartialEq, Serialize, Deserialize)]
+/// #[serde(deny_unknown_fields, remote = "Self")]
+/// struct Rate {
+///     hz: f64,
+/// }
+///
+/// impl Rate {
+///     fn validate(&self) -> Result<(), String> {
+///         if self.hz > 0.0 { Ok(()) } else { Err(format!("rate.hz must be > 0, got {}", self.hz)) }
+///     }
+/// }
+///
+/// msp_types::validated_serde!(Rate);
+///
+/// assert_eq!(serde_json::from_str::<Rate>(r#"{"hz": 2.0}"#).unwrap(), Rate { hz: 2.0 });
+/// let e = serde_json::from_str::<Rate>(r#"{"hz": -1.0}"#).unwrap_err();
+/// assert!(e.to_string().contains("rate.hz must be > 0"));
+/// ```
+#[macro_export]
+macro_rules! validated_serde {
+    ($ty:ident $(< $(const $p:ident : $t:ty),* >)?) => {
+        impl $(< $(const $p: $t),* >)? serde::Serialize for $ty $(< $($p),* >)? {
+            fn serialize<S: serde::Serializer>(
+                &self,
+                serializer: S,
+            ) -> core::result::Result<S::Ok, S::Error> {
+                Self::serialize(self, serializer)
+            }
+        }
+
+        impl<'de $(, $(const $p: $t),*)?> serde::Deserialize<'de> for $ty $(< $($p),* >)? {
+            fn deserialize<De: serde::Deserializer<'de>>(
+                deserializer: De,
+            ) -> core::result::Result<Self, De::Error> {
+                let value = Self::deserialize(deserializer)?;
+                value.validate().map_err(serde::de::Error::custom)?;
+                Ok(value)
+            }
+        }
+    };
+}

@@ -31,7 +31,7 @@ pub const ELBOW_UP_SEED_RAD: [f64; 6] = [1.2, -1.65, 1.64, -1.56, -1.57, 2.76];
 
 /// Where the planar task frame lies in the base frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, remote = "Self")]
 pub struct SectionPlane {
     /// The task frame's origin in the base frame, m.
     pub origin_m: [f64; 3],
@@ -40,6 +40,8 @@ pub struct SectionPlane {
     /// The lateral axis (task axis 1) in the base frame, unit, orthogonal to the depth axis.
     pub lateral_axis: [f64; 3],
 }
+
+msp_types::validated_serde!(SectionPlane);
 
 impl SectionPlane {
     /// The paper's setting (module docs): depth along the base frame's `-z`, lateral along

@@ -36,7 +36,7 @@ use crate::planar::PlanarUr3;
 
 /// The servoj model's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, remote = "Self")]
 pub struct ServojConfig {
     /// The command period: how often the controller reads a new target, s.
     pub period_s: f64,
@@ -49,6 +49,8 @@ pub struct ServojConfig {
     /// The joint position loop's damping ratio.
     pub joint_damping_ratio: f64,
 }
+
+msp_types::validated_serde!(ServojConfig);
 
 impl ServojConfig {
     /// A CB3 controller (the paper's UR3): 125 Hz (8 ms), URScript's default gain 300 and

@@ -234,3 +234,18 @@ fn bad_servo_configs_and_starts_are_named() {
         .to_string();
     assert!(e.contains("command.position"), "{e}");
 }
+
+#[test]
+fn the_servo_and_plane_configs_are_refused_as_they_are_read_when_invalid() {
+    let mut servo = serde_json::to_value(msp_ur3::ServojConfig::cb3()).unwrap();
+    assert!(serde_json::from_value::<msp_ur3::ServojConfig>(servo.clone()).is_ok());
+    servo["gain"] = serde_json::json!(5000.0);
+    let e = serde_json::from_value::<msp_ur3::ServojConfig>(servo).unwrap_err();
+    assert!(e.to_string().contains("gain"), "{e}");
+    let mut plane = serde_json::to_value(msp_ur3::SectionPlane::paper()).unwrap();
+    assert!(serde_json::from_value::<msp_ur3::SectionPlane>(plane.clone()).is_ok());
+    // An axis that is not a unit vector.
+    plane["depth_axis"] = serde_json::json!([2.0, 0.0, 0.0]);
+    let e = serde_json::from_value::<msp_ur3::SectionPlane>(plane).unwrap_err();
+    assert!(e.to_string().contains("plane.depth_axis"), "{e}");
+}
