@@ -20,6 +20,8 @@ tasks:
   bench [FILTER]    criterion benchmarks (short timings), medians written to
                     target/msp-bench.json; FILTER a benchmark id's part, or `matrix`
   scenarios         run the scenario matrix; report in target/msp-report/
+  fuzz [SECONDS]    every cargo-fuzz target of fuzz/ for SECONDS each (default 60;
+                    needs cargo-fuzz: `cargo install cargo-fuzz`)
   merge             join shards' runs.jsonl into one report
   convergence       compare two runs of one matrix at two plant steps
 ";
@@ -73,6 +75,16 @@ options:
                         target/msp-report/shard-I-of-N with --shard)
 ";
 
+/// `cargo xtask fuzz --help`.
+pub const FUZZ_USAGE: &str = "\
+usage: cargo xtask fuzz [SECONDS]
+
+  every cargo-fuzz target of fuzz/ (the scenario TOML, runs.jsonl, manifest.json, the combine
+  example's lines) for SECONDS each (default 60), from fuzz/seeds/; a crash stops with the
+  input in fuzz/artifacts/. Needs cargo-fuzz (`cargo install cargo-fuzz`); the stable
+  toolchain runs it with RUSTC_BOOTSTRAP=1, which this task sets.
+";
+
 /// `cargo xtask merge --help`.
 pub const MERGE_USAGE: &str = "\
 usage: cargo xtask merge [--out DIR] RUNS...
@@ -119,6 +131,8 @@ pub enum Task {
     Props(Option<u64>),
     /// `cargo xtask bench [FILTER]`.
     Bench(Option<String>),
+    /// `cargo xtask fuzz [SECONDS]`.
+    Fuzz(Option<u64>),
     /// `cargo xtask scenarios ...`.
     Scenarios(ScenariosArgs),
     /// `cargo xtask merge [--out DIR] RUNS...`.
@@ -282,6 +296,17 @@ pub fn parse_with_env(
             }
             Ok(Task::Bench(filter))
         }
+        "fuzz" => {
+            let mut seconds = None;
+            while let Some(arg) = p.next().map_err(e)? {
+                match arg {
+                    Long("help") | Short('h') => return Ok(Task::Help(FUZZ_USAGE)),
+                    Value(v) if seconds.is_none() => seconds = Some(positive(v, "SECONDS")?),
+                    other => return Err(unexpected(other, FUZZ_USAGE)),
+                }
+            }
+            Ok(Task::Fuzz(seconds))
+        }
         "scenarios" => {
             scenarios(&mut p, env).map(|a| a.map_or(Task::Help(SCENARIOS_USAGE), Task::Scenarios))
         }
@@ -389,6 +414,7 @@ mod tests {
             ("test", TEST_USAGE),
             ("props", PROPS_USAGE),
             ("bench", BENCH_USAGE),
+            ("fuzz", FUZZ_USAGE),
             ("scenarios", SCENARIOS_USAGE),
             ("merge", MERGE_USAGE),
             ("convergence", CONVERGENCE_USAGE),
@@ -443,6 +469,7 @@ mod tests {
         };
         assert_eq!((a.selection.seeds, a.quick), (Some(5), true));
         assert_eq!(parse_str("props 500"), Ok(Task::Props(Some(500))));
+        assert_eq!(parse_str("fuzz 30"), Ok(Task::Fuzz(Some(30))));
         assert_eq!(
             parse_str("bench matrix"),
             Ok(Task::Bench(Some("matrix".into())))

@@ -5,6 +5,7 @@
 //! cargo xtask props [CASES]   the property tests (names starting with `prop_`), 10000 cases each
 //! cargo xtask bench [FILTER]  the criterion benchmarks, medians to target/msp-bench.json
 //! cargo xtask scenarios       the scenario matrix, report in target/msp-report/
+//! cargo xtask fuzz [SECONDS]  every cargo-fuzz target of fuzz/, SECONDS each
 //! cargo xtask merge           join sharded scenario runs into one report
 //! cargo xtask convergence     compare a matrix at two plant steps
 //! ```
@@ -28,6 +29,7 @@ fn main() -> ExitCode {
         Task::Test => test(),
         Task::Props(cases) => props(cases),
         Task::Bench(filter) => bench::bench(filter.as_deref()),
+        Task::Fuzz(seconds) => fuzz(seconds),
         Task::Scenarios(args) => scenarios::scenarios(&args, &root()),
         Task::Merge { out, inputs } => scenarios::merge(out, &inputs, &root()),
         Task::Convergence { coarse, fine } => scenarios::convergence(&coarse, &fine),
@@ -105,4 +107,39 @@ fn props(cases: Option<u64>) -> Result<(), String> {
     test.env("PROPTEST_CASES", cases.to_string())
         .args(["test", "--workspace", "--", "prop_"]);
     run(test)
+}
+
+/// The cargo-fuzz targets of `fuzz/` (its Cargo.toml's `[[bin]]`s).
+const FUZZ_TARGETS: [&str; 4] = [
+    "scenario_toml",
+    "runs_jsonl",
+    "manifest_json",
+    "combine_line",
+];
+
+fn fuzz(seconds: Option<u64>) -> Result<(), String> {
+    let seconds = seconds.unwrap_or(60);
+    let found = Command::new(env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
+        .args(["fuzz", "--version"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        return Err("cargo-fuzz is not installed: `cargo install cargo-fuzz` first".into());
+    }
+    let dir = root().join("fuzz");
+    for target in FUZZ_TARGETS {
+        let corpus = dir.join("corpus").join(target);
+        std::fs::create_dir_all(&corpus).map_err(|e| format!("{}: {e}", corpus.display()))?;
+        let mut cmd = cargo();
+        cmd.current_dir(&dir)
+            .env("RUSTC_BOOTSTRAP", "1")
+            .args(["fuzz", "run", "-O", target])
+            .arg(&corpus)
+            .arg(dir.join("seeds").join(target))
+            .arg("--")
+            .arg(format!("-max_total_time={seconds}"))
+            .args(["-rss_limit_mb=2048", "-max_len=65536"]);
+        run(cmd)?;
+    }
+    Ok(())
 }

@@ -254,3 +254,29 @@ fn a_failing_line_is_answered_and_the_next_line_still_is() {
         "{text}"
     );
 }
+
+proptest::proptest! {
+    /// Any bytes (the CI side of `fuzz/`'s `combine_line`): one JSON object per input line,
+    /// and a result (not an error) never carries `null` for a number.
+    #[test]
+    fn prop_any_bytes_get_one_json_answer_per_line(
+        bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..400)
+    ) {
+        let mut out = Vec::new();
+        case::answer_all(bytes.as_slice(), &mut out, 256).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let lines = if bytes.is_empty() {
+            0
+        } else {
+            bytes.split(|b| *b == b'\n').count() - usize::from(bytes.ends_with(b"\n"))
+        };
+        proptest::prop_assert_eq!(text.lines().count(), lines);
+        for line in text.lines() {
+            let v: Value = serde_json::from_str(line).unwrap();
+            proptest::prop_assert!(v.is_object());
+            if v.get("error").is_none() {
+                proptest::prop_assert!(!line.contains("null"), "{}", line);
+            }
+        }
+    }
+}
