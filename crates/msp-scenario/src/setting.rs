@@ -83,7 +83,8 @@ pub const UR3_PLANT_STEP_S: f64 = 1e-4;
 pub const UR3_TORQUE_LIMITS_N_M: [f64; 6] = [56.0, 56.0, 28.0, 12.0, 12.0, 12.0];
 
 /// The simulated planar arm's drive rating, N m per joint: above any torque its controllers
-/// command in the matrix (at most about 180 N m, in the first milliseconds on workpiece 2).
+/// command in the matrix (at most about 415 N m, in the first milliseconds on workpiece 2;
+/// a 20 N m rating saturates that transient and costs 5 runs of the dynamic grid).
 pub const PLANAR_TORQUE_LIMIT_N_M: f64 = 1e3;
 
 /// The safety layer's limits for a run on `N` joints (msp_control::safety): the F/T sensor's
