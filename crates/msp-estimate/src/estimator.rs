@@ -11,8 +11,11 @@
 //! [`Estimator::new`]; an update allocates nothing.
 
 use core::fmt;
+use std::cell::{Cell, OnceCell};
 
-use msp_types::{FeatureBelief, FeatureVector, HoleFeatures, SensorFrame, feature_covariance};
+use msp_types::{
+    Contact, FeatureBelief, FeatureVector, HoleFeatures, SensorFrame, feature_covariance,
+};
 use nalgebra::{Matrix6, Vector2};
 use rand::Rng;
 
@@ -24,6 +27,7 @@ use crate::measurement::Measurement;
 use crate::particle::{self, ContactFrames};
 use crate::refit;
 use crate::sampling;
+use crate::soa::{self, Particles, WallContact};
 
 /// The result of one update: the refit belief `N(mu_z0, Sigma_z)` of (12)-(15) and how well
 /// the particles carried it.
@@ -71,7 +75,22 @@ impl Estimate {
 pub struct Estimator {
     config: EstimatorConfig,
     sigma_delta: Matrix6<f64>,
-    particles: Vec<FeatureVector>,
+    /// The particles of the last update, coordinate-major (the loops over particles run on
+    /// this layout).
+    particles: Particles,
+    /// The whitened draws `u` of the last update (`z = mu + L u`).
+    normals: Particles,
+    /// The particles as feature vectors, built from `particles` on the first call of
+    /// [`Estimator::particles`] after an update (or for a user likelihood).
+    particles_aos: OnceCell<Vec<FeatureVector>>,
+    /// The buffer `particles_aos` is built in (allocated once, in [`Estimator::new`]).
+    particles_aos_spare: Cell<Vec<FeatureVector>>,
+    /// Per particle: the cosine of the force to the wall normal (wall contacts).
+    cosines: Vec<f64>,
+    /// The particles of positive weight, in order (the refit's loops).
+    index: Vec<u32>,
+    /// The instruction set of the loops over particles.
+    simd: soa::Dispatch,
     touch_log: Vec<f64>,
     vision_log: Vec<f64>,
     log_weights: Vec<f64>,
@@ -91,6 +110,19 @@ impl fmt::Debug for Estimator {
             .field("extra_likelihoods", &self.extra.len())
             .finish_non_exhaustive()
     }
+}
+
+/// The particles as feature vectors, built once per update in the spare buffer.
+fn particles_as_vectors<'a>(
+    cell: &'a OnceCell<Vec<FeatureVector>>,
+    spare: &Cell<Vec<FeatureVector>>,
+    particles: &Particles,
+) -> &'a [FeatureVector] {
+    cell.get_or_init(|| {
+        let mut v = spare.take();
+        particles.write_to(&mut v);
+        v
+    })
 }
 
 impl TryFrom<EstimatorConfig> for Estimator {
@@ -116,7 +148,13 @@ impl Estimator {
             vision: VisionLikelihood::new(&config.vision)?,
             config,
             sigma_delta,
-            particles: vec![FeatureVector::zeros(); n],
+            particles: Particles::zeros(n),
+            normals: Particles::zeros(n),
+            particles_aos: OnceCell::new(),
+            particles_aos_spare: Cell::new(Vec::with_capacity(n)),
+            cosines: vec![0.0; n],
+            index: vec![0; n],
+            simd: soa::Dispatch::detect(),
             touch_log: vec![0.0; n],
             vision_log: vec![0.0; n],
             log_weights: vec![0.0; n],
@@ -145,7 +183,11 @@ impl Estimator {
 
     /// The particles of the last update (5).
     pub fn particles(&self) -> &[FeatureVector] {
-        &self.particles
+        particles_as_vectors(
+            &self.particles_aos,
+            &self.particles_aos_spare,
+            &self.particles,
+        )
     }
 
     /// The normalised weights of the last update (11).
@@ -239,64 +281,136 @@ impl Estimator {
             })?
             .l();
         // (5): the particles.
-        let acceptance_rate = sampling::draw(
+        if let Some(v) = self.particles_aos.take() {
+            self.particles_aos_spare.set(v);
+        }
+        let acceptance_rate = sampling::draw_soa(
             predicted.mean(),
             &lower,
             &self.config.sampler,
             rng,
+            &mut self.normals,
             &mut self.particles,
         );
         let integration: Integration = self.config.integration;
         let fused = !(extra_touch || extra_vision);
         let position_reading = self.position.reading();
-        let mut max_log_weight = f64::NEG_INFINITY;
         let force_reading = self.force.reading();
-        for i in 0..self.particles.len() {
-            let z = &self.particles[i];
-            if !particle::is_hole_triangle(z) {
-                self.log_weights[i] = f64::NEG_INFINITY;
-                continue;
-            }
-            // The position and force models share the particle's wall frames.
-            let mut t = 0.0;
-            match (position_reading, force_reading) {
-                (Some((x, contact)), force) => {
-                    let frames = ContactFrames::of(z, contact);
-                    t += self.position.log_likelihood_frames(&frames, &x);
-                    if let Some((dir, _)) = force {
-                        t += self.force.log_likelihood_frames(&frames, &dir);
+        let n = self.particles.len();
+        let mut max_log_weight = f64::NEG_INFINITY;
+        if let (true, Some((x, Contact::Wall(wall)))) = (fused, position_reading) {
+            // A wall contact: the touch terms of every particle in one loop over the
+            // coordinate arrays; the arc cosines of the force outside the cone and the vision
+            // term per particle after it.
+            let (model, inv_two_var, offset) = self.position.wall_parameters();
+            let cos_theta_f = self.force.cos_theta_f();
+            let contact = WallContact {
+                wall,
+                x_end: [x[0], x[1]],
+                model,
+                inv_two_var,
+                offset,
+                force: force_reading.map(|(d, _)| ([d[0], d[1]], cos_theta_f)),
+            };
+            let (max, outside) = soa::wall_touch(
+                self.simd,
+                &contact,
+                &self.particles,
+                &mut self.log_weights,
+                &mut self.cosines,
+            );
+            if has_vision {
+                // The vision term joins per particle; a valid particle keeps it even when its
+                // touch term is -inf, so validity is read again here.
+                let [a0, a1, b0, b1, c0, c1] = self.particles.columns();
+                for k in 0..n {
+                    if !(b0[k] > a0[k] && b0[k] > c0[k] && a1[k] > b1[k] && b1[k] > c1[k]) {
+                        self.log_weights[k] = f64::NEG_INFINITY;
+                        continue;
+                    }
+                    let mut t = self.log_weights[k];
+                    let cos = self.cosines[k];
+                    if !soa::inside_cone(cos, cos_theta_f) {
+                        t += self.force.outside_wall_cone(cos);
+                    }
+                    let v = self.vision.log_likelihood(&self.particles.get(k));
+                    let l = integration.combine(Some(t), Some(v));
+                    self.log_weights[k] = l;
+                    // NaN never wins a comparison.
+                    if l > max_log_weight {
+                        max_log_weight = l;
                     }
                 }
-                (None, Some(_)) => t += self.force.log_likelihood(z),
-                (None, None) => {}
-            }
-            let v = if has_vision {
-                self.vision.log_likelihood(z)
+            } else if !outside {
+                // Without vision (11) is the touch term itself (`t + 0` in the product: `t` is
+                // never -0), and without a force outside the cone that is all.
+                max_log_weight = max;
             } else {
-                0.0
-            };
-            if fused {
-                let l = integration.combine(touch.then_some(t), vision.then_some(v));
-                self.log_weights[i] = l;
-                // NaN never wins a comparison.
-                if l > max_log_weight {
-                    max_log_weight = l;
+                // An invalid particle's -inf stays; the force outside the cone is added.
+                for (l, &cos) in self.log_weights[..n].iter_mut().zip(&self.cosines[..n]) {
+                    if !soa::inside_cone(cos, cos_theta_f) {
+                        *l += self.force.outside_wall_cone(cos);
+                    }
+                    let v = integration.combine(Some(*l), None);
+                    *l = v;
+                    if v > max_log_weight {
+                        max_log_weight = v;
+                    }
                 }
-            } else {
-                self.log_weights[i] = 0.0;
-                self.touch_log[i] = t;
-                self.vision_log[i] = v;
+            }
+        } else {
+            for i in 0..n {
+                let z = &self.particles.get(i);
+                if !particle::is_hole_triangle(z) {
+                    self.log_weights[i] = f64::NEG_INFINITY;
+                    continue;
+                }
+                // The position and force models share the particle's wall frames.
+                let mut t = 0.0;
+                match (position_reading, force_reading) {
+                    (Some((x, contact)), force) => {
+                        let frames = ContactFrames::of(z, contact);
+                        t += self.position.log_likelihood_frames(&frames, &x);
+                        if let Some((dir, _)) = force {
+                            t += self.force.log_likelihood_frames(&frames, &dir);
+                        }
+                    }
+                    (None, Some(_)) => t += self.force.log_likelihood(z),
+                    (None, None) => {}
+                }
+                let v = if has_vision {
+                    self.vision.log_likelihood(z)
+                } else {
+                    0.0
+                };
+                if fused {
+                    let l = integration.combine(touch.then_some(t), vision.then_some(v));
+                    self.log_weights[i] = l;
+                    // NaN never wins a comparison.
+                    if l > max_log_weight {
+                        max_log_weight = l;
+                    }
+                } else {
+                    self.log_weights[i] = 0.0;
+                    self.touch_log[i] = t;
+                    self.vision_log[i] = v;
+                }
             }
         }
         if !fused {
+            let particles = particles_as_vectors(
+                &self.particles_aos,
+                &self.particles_aos_spare,
+                &self.particles,
+            );
             for (l, _) in self.extra.iter().filter(|(_, has)| *has) {
                 let out = match l.channel() {
                     Channel::Touch => &mut self.touch_log,
                     Channel::Vision => &mut self.vision_log,
                 };
-                l.accumulate(&self.particles, out);
+                l.accumulate(particles, out);
             }
-            for i in 0..self.particles.len() {
+            for i in 0..n {
                 let l = self.log_weights[i]
                     + integration.combine(
                         touch.then_some(self.touch_log[i]),
@@ -311,16 +425,17 @@ impl Estimator {
         // `max_log_weight` is never NaN (it only grows by `>` from -inf).
         if max_log_weight < self.config.min_log_weight {
             return Err(EstimateError::NoParticleExplainsMeasurement {
-                particles: self.particles.len(),
+                particles: n,
                 max_log_weight,
             });
         }
         // (11) L_m, then (12)-(15).
-        let (belief, summary) = refit::normalise_and_refit(
+        let (belief, summary) = refit::normalise_and_refit_soa(
             &self.particles,
             &self.log_weights,
             max_log_weight,
             &mut self.weights,
+            &mut self.index,
             self.config.floor_std_m,
         )?;
         Ok(Estimate {
@@ -332,5 +447,191 @@ impl Estimator {
             touch,
             vision,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::likelihood::PositionModel;
+    use crate::sampling::SamplerKind;
+    use msp_types::Wall;
+    use nalgebra::{Rotation2, Vector6};
+    use rand::SeedableRng;
+    use rand::rngs::Xoshiro256PlusPlus;
+
+    /// The update as it was written per particle on `[FeatureVector]` (before the
+    /// coordinate-major loops), for the models of `est`: the oracle the loops must match bit
+    /// for bit. Returns the estimate, the particles and the weights.
+    fn reference_update<R: Rng + ?Sized>(
+        est: &mut Estimator,
+        prior: &FeatureBelief,
+        measurement: &Measurement,
+        rng: &mut R,
+    ) -> (Estimate, Vec<FeatureVector>, Vec<f64>) {
+        let predicted = prior.widened(&est.sigma_delta).unwrap();
+        let has_position = est.position.prepare(measurement, prior);
+        let has_force = est.force.prepare(measurement, prior);
+        let has_vision = est.vision.prepare(measurement, prior);
+        let touch = has_position || has_force;
+        let vision = has_vision;
+        assert!(touch || vision);
+        let lower = predicted.covariance().cholesky().unwrap().l();
+        let n = est.config.particles;
+        let mut particles = vec![FeatureVector::zeros(); n];
+        let acceptance_rate = sampling::draw(
+            predicted.mean(),
+            &lower,
+            &est.config.sampler,
+            rng,
+            &mut particles,
+        );
+        let integration = est.config.integration;
+        let position_reading = est.position.reading();
+        let force_reading = est.force.reading();
+        let mut log_weights = vec![0.0; n];
+        let mut max_log_weight = f64::NEG_INFINITY;
+        for (z, lw) in particles.iter().zip(&mut log_weights) {
+            if !particle::is_hole_triangle(z) {
+                *lw = f64::NEG_INFINITY;
+                continue;
+            }
+            let mut t = 0.0;
+            match (position_reading, force_reading) {
+                (Some((x, contact)), force) => {
+                    let frames = ContactFrames::of(z, contact);
+                    t += est.position.log_likelihood_frames(&frames, &x);
+                    if let Some((dir, _)) = force {
+                        t += est.force.log_likelihood_frames(&frames, &dir);
+                    }
+                }
+                (None, Some(_)) => t += est.force.log_likelihood(z),
+                (None, None) => {}
+            }
+            let v = if has_vision {
+                est.vision.log_likelihood(z)
+            } else {
+                0.0
+            };
+            let l = integration.combine(touch.then_some(t), vision.then_some(v));
+            *lw = l;
+            if l > max_log_weight {
+                max_log_weight = l;
+            }
+        }
+        let mut weights = vec![0.0; n];
+        let (belief, summary) = refit::normalise_and_refit(
+            &particles,
+            &log_weights,
+            max_log_weight,
+            &mut weights,
+            est.config.floor_std_m,
+        )
+        .unwrap();
+        let e = Estimate {
+            belief,
+            effective_sample_size: summary.effective_sample_size,
+            max_weight: summary.max_weight,
+            log_normaliser: summary.log_normaliser,
+            acceptance_rate,
+            touch,
+            vision,
+        };
+        (e, particles, weights)
+    }
+
+    /// Measurements of every kind the update distinguishes: wall contacts on both walls with
+    /// the force inside and outside the cone, a seat, a visible camera alone and with a
+    /// contact. (A contact always has a force: a zero force fails validation.)
+    fn measurements() -> Vec<Measurement> {
+        let truth = HoleFeatures::new(
+            Vector2::new(0.0, 0.01),
+            Vector2::new(0.08, 0.0),
+            Vector2::new(0.0, -0.01),
+        )
+        .unwrap();
+        let classifier = msp_types::WallClassifier::default();
+        let mut out = Vec::new();
+        for wall in [Wall::Ab, Wall::Cb] {
+            let (p, b) = truth.wall(wall);
+            let n = truth.inward_normal(wall);
+            for (s, tilt, magnitude) in [(0.6, 0.1, 5.0), (0.3, -0.25, 3.0), (0.9, 0.28, 8.0)] {
+                let x_end = p + (b - p) * s - n * 0.1e-3;
+                let force = Rotation2::new(tilt) * n * magnitude;
+                out.push(Measurement::from_contact(x_end, force, &classifier).unwrap());
+            }
+            let mut outside = out[out.len() - 2];
+            outside.force = Rotation2::new(0.6) * n * 5.0;
+            out.push(outside);
+        }
+        let mut seat = out[0];
+        seat.contact = Some(Contact::Seat);
+        seat.x_end = *truth.b();
+        out.push(seat);
+        let far = Vector2::new(-0.1, 0.0);
+        let mut camera = Measurement::from_vision(far, truth.to_vector());
+        camera.x_end = far;
+        out.push(camera);
+        // A contact 32 mm from B while the camera sees (the tests set d_v = 10 mm).
+        let mut both = out[0];
+        both.vision = Some(truth.to_vector() + Vector6::repeat(1e-3));
+        out.push(both);
+        out
+    }
+
+    #[test]
+    fn the_particle_loops_match_the_per_particle_code_bit_for_bit() {
+        let prior = FeatureBelief::diagonal(
+            FeatureVector::new(0.0, 0.011, 0.08, 0.001, 0.0, -0.009),
+            FeatureVector::repeat(1e-3),
+        )
+        .unwrap();
+        let mut cases = 0;
+        for kind in [SamplerKind::Exact, SamplerKind::Hmc] {
+            for model in [PositionModel::SumOfDistances, PositionModel::Perpendicular] {
+                for integration in [Integration::Weighted, Integration::Product] {
+                    for (i, m) in measurements().iter().enumerate() {
+                        let mut config = EstimatorConfig {
+                            particles: 333,
+                            integration,
+                            ..EstimatorConfig::default()
+                        };
+                        config.sampler.kind = kind;
+                        config.position.model = model;
+                        config.vision.d_v_m = 0.01;
+                        let mut new = Estimator::new(config).unwrap();
+                        let mut old = Estimator::new(config).unwrap();
+                        let seed = 100 + i as u64;
+                        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+                        let got = match new.update(&prior, m, &mut rng) {
+                            Ok(got) => got,
+                            Err(e) => {
+                                eprintln!("skipped measurement {i}: {e}");
+                                continue;
+                            }
+                        };
+                        let mut rng_ref = Xoshiro256PlusPlus::seed_from_u64(seed);
+                        let (want, particles, weights) =
+                            reference_update(&mut old, &prior, m, &mut rng_ref);
+                        let what = format!("{kind:?} {model:?} {integration:?} measurement {i}");
+                        // The baseline path, one particle at a time, gives the same bits.
+                        let mut baseline = Estimator::new(config).unwrap();
+                        baseline.simd = soa::Dispatch::scalar();
+                        let mut rng_base = Xoshiro256PlusPlus::seed_from_u64(seed);
+                        let base = baseline.update(&prior, m, &mut rng_base).unwrap();
+                        assert_eq!(got, base, "{what}");
+                        assert_eq!(new.particles(), baseline.particles(), "{what}");
+                        assert_eq!(new.weights(), baseline.weights(), "{what}");
+                        assert_eq!(new.particles(), &particles[..], "{what}");
+                        assert_eq!(new.weights(), &weights[..], "{what}");
+                        assert_eq!(got, want, "{what}");
+                        // The same random words were taken.
+                        assert_eq!(rng.next_u64(), rng_ref.next_u64(), "{what}");
+                        cases += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(cases, 2 * 2 * 2 * 11);
     }
 }

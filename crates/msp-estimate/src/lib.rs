@@ -60,6 +60,7 @@ pub mod normal;
 pub mod particle;
 pub mod refit;
 pub mod sampling;
+mod soa;
 pub mod target;
 pub mod weights;
 

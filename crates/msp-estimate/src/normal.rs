@@ -22,7 +22,7 @@ const R: f64 = 3.654_152_885_361_009;
 /// Area of each layer (under `exp(-x^2 / 2)`, one side).
 const V: f64 = 0.004_928_673_233_99;
 
-struct Tables {
+pub(crate) struct Tables {
     /// `x[0] = V / f(R)` (the base layer's virtual width), `x[1] = R`, ..., `x[256] = 0`.
     x: [f64; LAYERS + 1],
     /// `f(x[i])`.
@@ -34,7 +34,7 @@ fn pdf(x: f64) -> f64 {
     (-0.5 * x * x).exp()
 }
 
-fn tables() -> &'static Tables {
+pub(crate) fn tables() -> &'static Tables {
     static TABLES: OnceLock<Tables> = OnceLock::new();
     TABLES.get_or_init(|| {
         let mut x = [0.0; LAYERS + 1];
@@ -104,21 +104,29 @@ impl ZigguratNormal {
         }
     }
 
+    /// Two draws from one 64-bit word (the low half first), as [`ZigguratNormal::fill`]
+    /// makes each pair.
+    #[inline(always)]
+    pub(crate) fn pair<R: Rng + ?Sized>(t: &Tables, rng: &mut R) -> (f64, f64) {
+        let bits = rng.next_u64();
+        let first = match Self::fast(t, bits as u32) {
+            Ok(v) => v,
+            Err((i, x)) => Self::slow(t, rng, i, x),
+        };
+        let second = match Self::fast(t, (bits >> 32) as u32) {
+            Ok(v) => v,
+            Err((i, x)) => Self::slow(t, rng, i, x),
+        };
+        (first, second)
+    }
+
     /// Fills `out` with independent standard normal draws, two per 64-bit word.
     #[inline]
     pub fn fill<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) {
         let t = tables();
         let mut chunks = out.chunks_exact_mut(2);
         for pair in &mut chunks {
-            let bits = rng.next_u64();
-            pair[0] = match Self::fast(t, bits as u32) {
-                Ok(v) => v,
-                Err((i, x)) => Self::slow(t, rng, i, x),
-            };
-            pair[1] = match Self::fast(t, (bits >> 32) as u32) {
-                Ok(v) => v,
-                Err((i, x)) => Self::slow(t, rng, i, x),
-            };
+            (pair[0], pair[1]) = Self::pair(t, rng);
         }
         for v in chunks.into_remainder() {
             *v = self.sample(rng);

@@ -223,6 +223,44 @@ pub fn normalise_and_refit<const K: usize>(
     ))
 }
 
+/// [`normalise_and_refit`] on the estimator's coordinate-major particles, with the same
+/// operations in the same order (so a bit-identical result): pass 1 forms the unnormalised
+/// weights and lists the positive ones in `index` (as long as the particles), then both passes
+/// run over that list.
+pub(crate) fn normalise_and_refit_soa(
+    particles: &crate::soa::Particles,
+    log_weights: &[f64],
+    max_log_weight: f64,
+    weights: &mut [f64],
+    index: &mut [u32],
+    floor_std: f64,
+) -> Result<(msp_types::Gaussian<6>, crate::weights::WeightSummary)> {
+    let n = particles.len();
+    if !max_log_weight.is_finite()
+        || log_weights.len() != n
+        || weights.len() != n
+        || index.len() != n
+        || n == 0
+    {
+        return Err(crate::EstimateError::NoParticleExplainsMeasurement {
+            particles: log_weights.len(),
+            max_log_weight,
+        });
+    }
+    let m = crate::soa::exp_weights(log_weights, max_log_weight, weights, index);
+    let sums = crate::soa::refit_sums(particles, weights, &index[..m]);
+    let cov = floor_covariance(&sums.cov, floor_std)?;
+    let belief = msp_types::Gaussian::new(sums.mean, cov)?;
+    Ok((
+        belief,
+        crate::weights::WeightSummary {
+            effective_sample_size: 1.0 / sums.sum_sq,
+            max_weight: sums.max_weight,
+            log_normaliser: max_log_weight + sums.sum.ln(),
+        },
+    ))
+}
+
 /// The refit belief (12): mean (13) and floored covariance (14)-(15).
 ///
 /// # Errors

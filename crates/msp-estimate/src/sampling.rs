@@ -145,6 +145,44 @@ pub fn draw<const K: usize, R: Rng + ?Sized>(
     }
 }
 
+/// [`draw`] into the estimator's coordinate-major particles `z` (`u` holds the whitened
+/// draws): the same random words in the same order and the same operations, so the same
+/// particles bit for bit.
+pub(crate) fn draw_soa<R: Rng + ?Sized>(
+    mean: &SVector<f64, 6>,
+    lower: &SMatrix<f64, 6, 6>,
+    config: &SamplerConfig,
+    rng: &mut R,
+    u: &mut crate::soa::Particles,
+    z: &mut crate::soa::Particles,
+) -> Option<f64> {
+    let rate = match config.kind {
+        SamplerKind::Exact => {
+            crate::soa::fill_normals(rng, u);
+            None
+        }
+        SamplerKind::Hmc => {
+            let target = StandardGaussian::<6>;
+            let mut chain = Hmc::<6>::at_standard_origin(config.hmc);
+            chain.warm_up(&target, rng, config.burn_in);
+            let thin = config.thin.max(1);
+            let n = u.len();
+            let mut cols = u.columns_mut();
+            for k in 0..n {
+                for _ in 0..thin {
+                    chain.step(&target, rng);
+                }
+                for (col, &v) in cols.iter_mut().zip(chain.position().iter()) {
+                    col[k] = v;
+                }
+            }
+            chain.acceptance_rate()
+        }
+    };
+    crate::soa::map_lower(mean, lower, u, z);
+    rate
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

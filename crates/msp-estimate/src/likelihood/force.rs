@@ -132,6 +132,19 @@ impl ForceCone {
     pub fn reading(&self) -> Option<(Vector2<f64>, Contact)> {
         self.reading
     }
+
+    /// `cos theta_f`: a wall's force term is 0 when the cosine between the force and the
+    /// inward normal is at least this.
+    pub(crate) fn cos_theta_f(&self) -> f64 {
+        self.cos_theta_f
+    }
+
+    /// A wall's force term for a cosine `cos` below [`ForceCone::cos_theta_f`] (or NaN), as
+    /// [`ForceCone::log_likelihood_frames`] computes it there.
+    #[inline]
+    pub(crate) fn outside_wall_cone(&self, cos: f64) -> f64 {
+        cone_log_likelihood(cos.clamp(-1.0, 1.0).acos(), self.theta_f, self.sigma_f)
+    }
 }
 
 impl Likelihood for ForceCone {

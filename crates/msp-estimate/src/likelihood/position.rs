@@ -373,6 +373,22 @@ pub enum PositionLikelihood {
 }
 
 impl PositionLikelihood {
+    /// The model, its `1 / (2 sigma^2)` and the prepared offset, for the particle loops.
+    pub(crate) fn wall_parameters(&self) -> (crate::soa::WallModel, f64, f64) {
+        match self {
+            Self::SumOfDistances(l) => (
+                crate::soa::WallModel::SumOfDistances,
+                l.inv_two_var,
+                l.offset,
+            ),
+            Self::Perpendicular(l) => (
+                crate::soa::WallModel::Perpendicular,
+                l.inv_two_var,
+                l.offset,
+            ),
+        }
+    }
+
     /// The prepared reading `(X_end, contact)`, if any.
     pub fn reading(&self) -> Option<(Vector2<f64>, Contact)> {
         match self {

@@ -1,0 +1,485 @@
+//! The estimator's particles as a structure of arrays, and the loops over them.
+//!
+//! The particles of one update live in one buffer of `6 N` values, coordinate by coordinate
+//! (`A1` of every particle, then `A2`, ...), so that a loop over particles reads each
+//! coordinate contiguously and the compiler turns it into vector instructions. Every loop here
+//! computes, per particle, exactly the floating-point operations of the per-particle code it
+//! replaces ([`crate::sampling::affine_lower`], [`crate::particle::WallFrame`], the position
+//! and force models, [`crate::refit::normalise_and_refit`]) in the same order, and sums over
+//! particles in particle order, so the results are bit-identical to that code (tested in
+//! `estimator.rs`).
+
+use msp_types::{FeatureVector, Wall};
+use nalgebra::{Matrix6, Vector6};
+use rand::Rng;
+
+use pulp::{Simd, WithSimd};
+
+use crate::normal::ZigguratNormal;
+
+/// The instruction set the loops over particles run with: the best the CPU offers (AVX2 on
+/// x86-64-v3 machines, else the baseline), chosen at run time by pulp. Every loop computes the
+/// same operations in the same order on every path (no fused multiply-add, sums in particle
+/// order), so the results do not depend on the path (tested).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Dispatch(pulp::Arch);
+
+impl Dispatch {
+    /// The best instruction set of this CPU.
+    pub(crate) fn detect() -> Self {
+        Self(pulp::Arch::new())
+    }
+
+    /// The baseline, one particle at a time (for the tests that compare the paths).
+    #[cfg(test)]
+    pub(crate) fn scalar() -> Self {
+        Self(pulp::Arch::Scalar)
+    }
+
+    /// Runs `op` with this instruction set.
+    #[inline(always)]
+    pub(crate) fn run<Op: WithSimd>(self, op: Op) -> Op::Output {
+        self.0.dispatch(op)
+    }
+}
+
+/// The particles, coordinate-major: coordinate `j` of particle `k` is `values[j * n + k]`.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Particles {
+    n: usize,
+    values: Vec<f64>,
+}
+
+impl Particles {
+    /// `n` particles at the origin.
+    pub(crate) fn zeros(n: usize) -> Self {
+        Self {
+            n,
+            values: vec![0.0; 6 * n],
+        }
+    }
+
+    /// The number of particles.
+    pub(crate) fn len(&self) -> usize {
+        self.n
+    }
+
+    /// The six coordinate columns.
+    #[inline]
+    pub(crate) fn columns(&self) -> [&[f64]; 6] {
+        let n = self.n;
+        let v = &self.values[..6 * n];
+        core::array::from_fn(|j| &v[j * n..(j + 1) * n])
+    }
+
+    /// The six coordinate columns, mutably.
+    #[inline]
+    pub(crate) fn columns_mut(&mut self) -> [&mut [f64]; 6] {
+        let n = self.n;
+        let (c0, rest) = self.values[..6 * n].split_at_mut(n);
+        let (c1, rest) = rest.split_at_mut(n);
+        let (c2, rest) = rest.split_at_mut(n);
+        let (c3, rest) = rest.split_at_mut(n);
+        let (c4, c5) = rest.split_at_mut(n);
+        [c0, c1, c2, c3, c4, c5]
+    }
+
+    /// Particle `k` as a feature vector.
+    #[inline]
+    pub(crate) fn get(&self, k: usize) -> FeatureVector {
+        let n = self.n;
+        FeatureVector::from_fn(|j, _| self.values[j * n + k])
+    }
+
+    /// Writes every particle into `out` (cleared first; no allocation when its capacity is
+    /// at least `n`).
+    pub(crate) fn write_to(&self, out: &mut Vec<FeatureVector>) {
+        out.clear();
+        out.extend((0..self.n).map(|k| self.get(k)));
+    }
+}
+
+/// `u ~ N(0, I)` for every particle into `u` (coordinate-major, as [`Particles`]), drawing
+/// from `rng` in exactly the order of [`ZigguratNormal::fill`] on one particle's six values
+/// after another: three 64-bit words per particle, plus what the rare slow paths take.
+pub(crate) fn fill_normals<R: Rng + ?Sized>(rng: &mut R, u: &mut Particles) {
+    let n = u.len();
+    let [u0, u1, u2, u3, u4, u5] = u.columns_mut();
+    let (u0, u1, u2, u3, u4, u5) = (
+        &mut u0[..n],
+        &mut u1[..n],
+        &mut u2[..n],
+        &mut u3[..n],
+        &mut u4[..n],
+        &mut u5[..n],
+    );
+    let t = crate::normal::tables();
+    for k in 0..n {
+        (u0[k], u1[k]) = ZigguratNormal::pair(t, rng);
+        (u2[k], u3[k]) = ZigguratNormal::pair(t, rng);
+        (u4[k], u5[k]) = ZigguratNormal::pair(t, rng);
+    }
+}
+
+/// `z = mu + L u` for every particle (the lower triangle of `lower`; the upper is not read),
+/// with the operations of [`crate::sampling::affine_lower`]: `z_i = mu_i + L_i0 u_0 + ... +
+/// L_ii u_i`, summed left to right.
+#[inline(always)]
+pub(crate) fn map_lower(
+    mean: &Vector6<f64>,
+    lower: &Matrix6<f64>,
+    u: &Particles,
+    z: &mut Particles,
+) {
+    let n = u.len();
+    let [u0, u1, u2, u3, u4, u5] = u.columns();
+    let (u0, u1, u2, u3, u4, u5) = (&u0[..n], &u1[..n], &u2[..n], &u3[..n], &u4[..n], &u5[..n]);
+    let [z0, z1, z2, z3, z4, z5] = z.columns_mut();
+    let (z0, z1, z2, z3, z4, z5) = (
+        &mut z0[..n],
+        &mut z1[..n],
+        &mut z2[..n],
+        &mut z3[..n],
+        &mut z4[..n],
+        &mut z5[..n],
+    );
+    let l = |i: usize, j: usize| lower[(i, j)];
+    let m = |i: usize| mean[i];
+    for k in 0..n {
+        let (a, b, c, d, e, f) = (u0[k], u1[k], u2[k], u3[k], u4[k], u5[k]);
+        z0[k] = m(0) + l(0, 0) * a;
+        z1[k] = m(1) + l(1, 0) * a + l(1, 1) * b;
+        z2[k] = m(2) + l(2, 0) * a + l(2, 1) * b + l(2, 2) * c;
+        z3[k] = m(3) + l(3, 0) * a + l(3, 1) * b + l(3, 2) * c + l(3, 3) * d;
+        z4[k] = m(4) + l(4, 0) * a + l(4, 1) * b + l(4, 2) * c + l(4, 3) * d + l(4, 4) * e;
+        z5[k] = m(5)
+            + l(5, 0) * a
+            + l(5, 1) * b
+            + l(5, 2) * c
+            + l(5, 3) * d
+            + l(5, 4) * e
+            + l(5, 5) * f;
+    }
+}
+
+/// The position model of a wall contact, as [`crate::likelihood::WallResidual`] reads it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum WallModel {
+    /// (7)-(8): `|X - P| + |X - B| - |PB|`.
+    SumOfDistances,
+    /// The perpendicular distance and the overshoot beyond the segment's ends.
+    Perpendicular,
+}
+
+/// What the wall-contact loop needs: the wall, the measured end point, the position model
+/// with its `1 / (2 sigma^2)` and offset, and the force's unit direction with the cone's
+/// `cos theta_f` when the force has a reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct WallContact {
+    pub wall: Wall,
+    pub x_end: [f64; 2],
+    pub model: WallModel,
+    pub inv_two_var: f64,
+    pub offset: f64,
+    pub force: Option<([f64; 2], f64)>,
+}
+
+/// The touch term of every particle for a wall contact: `log_out[k]` gets `0 + ln p(X_end |
+/// z)` for a valid hole triangle and `-inf` otherwise; `cos_out[k]` the cosine between the
+/// force and the particle's inward normal (`+inf` without a force reading or for an invalid
+/// particle). A particle whose cosine is not at least `cos theta_f` lies outside the friction
+/// cone: its force term needs an arc cosine, which the caller adds. Returns the largest
+/// `log_out` (NaN never wins) and whether any particle lies outside the cone.
+pub(crate) fn wall_touch(
+    simd: Dispatch,
+    contact: &WallContact,
+    z: &Particles,
+    log_out: &mut [f64],
+    cos_out: &mut [f64],
+) -> (f64, bool) {
+    simd.run(WallTouch {
+        contact,
+        z,
+        log_out,
+        cos_out,
+    })
+}
+
+struct WallTouch<'a> {
+    contact: &'a WallContact,
+    z: &'a Particles,
+    log_out: &'a mut [f64],
+    cos_out: &'a mut [f64],
+}
+
+impl WithSimd for WallTouch<'_> {
+    type Output = (f64, bool);
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
+        let Self {
+            contact,
+            z,
+            log_out,
+            cos_out,
+        } = self;
+        let has_force = contact.force.is_some();
+        match (contact.wall, contact.model, has_force) {
+            (Wall::Ab, WallModel::SumOfDistances, true) => {
+                wall_touch_in::<S, true, true, true>(simd, contact, z, log_out, cos_out)
+            }
+            (Wall::Ab, WallModel::SumOfDistances, false) => {
+                wall_touch_in::<S, true, true, false>(simd, contact, z, log_out, cos_out)
+            }
+            (Wall::Ab, WallModel::Perpendicular, true) => {
+                wall_touch_in::<S, true, false, true>(simd, contact, z, log_out, cos_out)
+            }
+            (Wall::Ab, WallModel::Perpendicular, false) => {
+                wall_touch_in::<S, true, false, false>(simd, contact, z, log_out, cos_out)
+            }
+            (Wall::Cb, WallModel::SumOfDistances, true) => {
+                wall_touch_in::<S, false, true, true>(simd, contact, z, log_out, cos_out)
+            }
+            (Wall::Cb, WallModel::SumOfDistances, false) => {
+                wall_touch_in::<S, false, true, false>(simd, contact, z, log_out, cos_out)
+            }
+            (Wall::Cb, WallModel::Perpendicular, true) => {
+                wall_touch_in::<S, false, false, true>(simd, contact, z, log_out, cos_out)
+            }
+            (Wall::Cb, WallModel::Perpendicular, false) => {
+                wall_touch_in::<S, false, false, false>(simd, contact, z, log_out, cos_out)
+            }
+        }
+    }
+}
+
+/// [`wall_touch`] for one wall (`AB` or `CB`), one model (`SOD`: sum of distances, or the
+/// perpendicular one) and with or without a force reading: whole vectors of `S`, then the
+/// remainder one particle at a time with the same lane function.
+#[inline(always)]
+fn wall_touch_in<S: Simd, const AB: bool, const SOD: bool, const FORCE: bool>(
+    simd: S,
+    contact: &WallContact,
+    z: &Particles,
+    log_out: &mut [f64],
+    cos_out: &mut [f64],
+) -> (f64, bool) {
+    let n = z.len();
+    let cols = z.columns();
+    let (heads, tails): ([&[S::f64s]; 6], [&[f64]; 6]) = {
+        let split = cols.map(|c| S::as_simd_f64s(&c[..n]));
+        (split.map(|s| s.0), split.map(|s| s.1))
+    };
+    let (log_head, log_tail) = S::as_mut_simd_f64s(&mut log_out[..n]);
+    let (cos_head, cos_tail) = S::as_mut_simd_f64s(&mut cos_out[..n]);
+    let c = contact;
+    let cos_theta_f = c.force.map_or(f64::NEG_INFINITY, |(_, ct)| ct);
+    let mut max = simd.splat_f64s(f64::NEG_INFINITY);
+    let mut outside = false;
+    let ct = simd.splat_f64s(cos_theta_f);
+    for k in 0..log_head.len() {
+        let p: [S::f64s; 6] = core::array::from_fn(|j| heads[j][k]);
+        let (l, cos) = wall_lane::<S, AB, SOD, FORCE>(simd, c, p);
+        log_head[k] = l;
+        cos_head[k] = cos;
+        max = simd.select_f64s(simd.greater_than_f64s(l, max), l, max);
+        // Outside the cone: not `cos >= cos theta_f` (NaN too).
+        let inside = simd.greater_than_or_equal_f64s(cos, ct);
+        outside |= !all_true::<S>(simd, inside);
+    }
+    let mut max = simd.reduce_max_f64s(max);
+    let scalar = pulp::Scalar::new();
+    for k in 0..log_tail.len() {
+        let p: [f64; 6] = core::array::from_fn(|j| tails[j][k]);
+        let (l, cos) = wall_lane::<pulp::Scalar, AB, SOD, FORCE>(scalar, c, p);
+        log_tail[k] = l;
+        cos_tail[k] = cos;
+        if l > max {
+            max = l;
+        }
+        outside |= !inside_cone(cos, cos_theta_f);
+    }
+    (max, outside)
+}
+
+/// Whether a wall's force term is 0 without an arc cosine: `cos >= cos theta_f` (false for
+/// NaN, which takes the slow path as in [`crate::likelihood::ForceCone`]).
+#[inline(always)]
+pub(crate) fn inside_cone(cos: f64, cos_theta_f: f64) -> bool {
+    cos >= cos_theta_f
+}
+
+/// Whether every lane of `mask` is set.
+#[inline(always)]
+fn all_true<S: Simd>(simd: S, mask: S::m64s) -> bool {
+    // first_true returns the lane count when no lane is set.
+    simd.first_true_m64s(simd.not_m64s(mask)) == S::F64_LANES
+}
+
+/// One vector of particles `[A1, A2, B1, B2, C1, C2]` through [`WallFrame::of`] and the
+/// position model (and the force's cosine): the floating-point operations of the
+/// per-particle code, in its order.
+///
+/// [`WallFrame::of`]: crate::particle::WallFrame::of
+#[inline(always)]
+fn wall_lane<S: Simd, const AB: bool, const SOD: bool, const FORCE: bool>(
+    s: S,
+    c: &WallContact,
+    p: [S::f64s; 6],
+) -> (S::f64s, S::f64s) {
+    let [a0, a1, b0, b1, c0, c1] = p;
+    let valid = s.and_m64s(
+        s.and_m64s(s.greater_than_f64s(b0, a0), s.greater_than_f64s(b0, c0)),
+        s.and_m64s(s.greater_than_f64s(a1, b1), s.greater_than_f64s(b1, c1)),
+    );
+    let (r0, r1) = if AB { (a0, a1) } else { (c0, c1) };
+    let d0 = s.sub_f64s(b0, r0);
+    let d1 = s.sub_f64s(b1, r1);
+    let length = s.sqrt_f64s(s.add_f64s(s.mul_f64s(d0, d0), s.mul_f64s(d1, d1)));
+    let inv = s.div_f64s(s.splat_f64s(1.0), length);
+    let al0 = s.mul_f64s(d0, inv);
+    let al1 = s.mul_f64s(d1, inv);
+    let (n0, n1) = if AB {
+        (al1, s.neg_f64s(al0))
+    } else {
+        (s.neg_f64s(al1), al0)
+    };
+    let x0 = s.splat_f64s(c.x_end[0]);
+    let x1 = s.splat_f64s(c.x_end[1]);
+    let offset = s.splat_f64s(c.offset);
+    let zero = s.splat_f64s(0.0);
+    let squared = if SOD {
+        // sum_of_distances_residual_in.
+        let y0 = s.add_f64s(x0, s.mul_f64s(n0, offset));
+        let y1 = s.add_f64s(x1, s.mul_f64s(n1, offset));
+        let e0 = s.sub_f64s(y0, r0);
+        let e1 = s.sub_f64s(y1, r1);
+        let g0 = s.sub_f64s(y0, b0);
+        let g1 = s.sub_f64s(y1, b1);
+        let to_rim = s.sqrt_f64s(s.add_f64s(s.mul_f64s(e0, e0), s.mul_f64s(e1, e1)));
+        let to_b = s.sqrt_f64s(s.add_f64s(s.mul_f64s(g0, g0), s.mul_f64s(g1, g1)));
+        let r = s.sub_f64s(s.add_f64s(to_rim, to_b), length);
+        s.mul_f64s(r, r)
+    } else {
+        // perpendicular_residuals_in.
+        let v0 = s.sub_f64s(x0, r0);
+        let v1 = s.sub_f64s(x1, r1);
+        let along = s.add_f64s(s.mul_f64s(v0, al0), s.mul_f64s(v1, al1));
+        let h = s.add_f64s(s.add_f64s(s.mul_f64s(v0, n0), s.mul_f64s(v1, n1)), offset);
+        let before = s.neg_f64s(along);
+        let beyond = s.sub_f64s(along, length);
+        // `max(x, 0)` as f64::max reads it (NaN gives 0); the sign of a zero is squared away.
+        let before = s.select_f64s(s.greater_than_f64s(before, zero), before, zero);
+        let beyond = s.select_f64s(s.greater_than_f64s(beyond, zero), beyond, zero);
+        let e = s.add_f64s(before, beyond);
+        s.add_f64s(s.mul_f64s(h, h), s.mul_f64s(e, e))
+    };
+    let t = s.add_f64s(
+        zero,
+        s.mul_f64s(s.neg_f64s(squared), s.splat_f64s(c.inv_two_var)),
+    );
+    let log = s.select_f64s(valid, t, s.splat_f64s(f64::NEG_INFINITY));
+    let cos = if FORCE {
+        let [f0, f1] = c.force.map_or([0.0, 0.0], |(f, _)| f);
+        let cos = s.add_f64s(
+            s.mul_f64s(s.splat_f64s(f0), n0),
+            s.mul_f64s(s.splat_f64s(f1), n1),
+        );
+        s.select_f64s(valid, cos, s.splat_f64s(f64::INFINITY))
+    } else {
+        s.splat_f64s(f64::INFINITY)
+    };
+    (log, cos)
+}
+
+/// The unnormalised weights of pass 1 of [`crate::refit::normalise_and_refit`]:
+/// `weights[k] = exp(l_k - max)`, exactly 0 below [`crate::weights::NEGLIGIBLE_LOG_RATIO`] (and
+/// for NaN or `-inf`); returns how many are positive, their indices in `index[..m]` in
+/// particle order.
+#[inline(always)]
+pub(crate) fn exp_weights(
+    log_weights: &[f64],
+    max_log_weight: f64,
+    weights: &mut [f64],
+    index: &mut [u32],
+) -> usize {
+    let n = log_weights.len();
+    let weights = &mut weights[..n];
+    let index = &mut index[..n];
+    let mut m = 0;
+    for k in 0..n {
+        let d = log_weights[k] - max_log_weight;
+        let e = if d > crate::weights::NEGLIGIBLE_LOG_RATIO {
+            d.exp()
+        } else {
+            0.0
+        };
+        weights[k] = e;
+        index[m] = k as u32;
+        m += usize::from(e > 0.0);
+    }
+    m
+}
+
+/// The sums of the refit over the particles `index[..m]` (those of positive weight, in
+/// particle order), as [`crate::refit::normalise_and_refit`] forms them: pass 1 the sum of
+/// the unnormalised weights `e` and `sum e z`; pass 2 (after `w = e / sum`, stored back in
+/// `weights`) the lower triangle of `sum w (z - mu)(z - mu)^T` and `sum w^2`, `max w`.
+pub(crate) struct RefitSums {
+    /// `sum e`.
+    pub sum: f64,
+    /// The mean `(sum e z) / sum e`.
+    pub mean: Vector6<f64>,
+    /// The covariance, lower triangle mirrored.
+    pub cov: Matrix6<f64>,
+    /// `sum w^2`.
+    pub sum_sq: f64,
+    /// `max w`.
+    pub max_weight: f64,
+}
+
+/// See [`RefitSums`].
+#[inline(always)]
+pub(crate) fn refit_sums(z: &Particles, weights: &mut [f64], index: &[u32]) -> RefitSums {
+    let n = z.len();
+    let cols = z.columns();
+    let cols: [&[f64]; 6] = core::array::from_fn(|j| &cols[j][..n]);
+    let weights = &mut weights[..n];
+    let mut sum = 0.0;
+    let mut first = [0.0f64; 6];
+    for &k in index {
+        let k = k as usize;
+        let e = weights[k];
+        sum += e;
+        for j in 0..6 {
+            first[j] += e * cols[j][k];
+        }
+    }
+    let inv = 1.0 / sum;
+    let mean = Vector6::from_fn(|j, _| first[j] * inv);
+    let mut cov = [[0.0f64; 6]; 6];
+    let mut sum_sq = 0.0;
+    let mut max_weight = 0.0f64;
+    for &k in index {
+        let k = k as usize;
+        let w = weights[k] * inv;
+        weights[k] = w;
+        sum_sq += w * w;
+        max_weight = max_weight.max(w);
+        let d: [f64; 6] = core::array::from_fn(|j| cols[j][k] - mean[j]);
+        for j in 0..6 {
+            let wd = w * d[j];
+            for i in j..6 {
+                cov[j][i] += wd * d[i];
+            }
+        }
+    }
+    let cov = Matrix6::from_fn(|i, j| if i >= j { cov[j][i] } else { cov[i][j] });
+    RefitSums {
+        sum,
+        mean,
+        cov,
+        sum_sq,
+        max_weight,
+    }
+}
