@@ -8,15 +8,21 @@
 //! state kept. With the default settings (`step_size = 0.5`, 3 leapfrog steps, jitter 20 %)
 //! each transition turns phase space by about `pi / 2 +- 0.3`, so successive particles are
 //! nearly uncorrelated (the tests measure the chain's autocorrelation ESS and its moments).
+//!
+//! On this target a leapfrog step is linear, `(x, p) -> M (x, p)` with the same 2 x 2 matrix
+//! `M(e)` on every coordinate, so [`WhitenedChain`] applies the whole trajectory `M(e)^L` at
+//! once: the transition of [`crate::hmc::Hmc::step`] with [`crate::hmc::leapfrog`] in exact
+//! arithmetic (the same random words, momenta, jittered steps and Metropolis test), rounded
+//! differently (tested against the step-by-step trajectory to `1e-14`), and about six times
+//! shorter a dependency chain from one state to the next.
 
 use nalgebra::{SMatrix, SVector};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::hmc::{Hmc, HmcConfig};
+use crate::hmc::HmcConfig;
 use crate::normal::ZigguratNormal;
-use crate::target::StandardGaussian;
 
 /// How the particles are drawn.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -104,8 +110,115 @@ pub fn draw_exact<const K: usize, R: Rng + ?Sized>(
     }
 }
 
-/// HMC draws: one chain on `N(0, I)` in whitened coordinates from `u = 0`, `burn_in`
-/// transitions discarded, every `thin`-th state mapped to `z = mu + L u`. Returns the
+/// The leapfrog trajectory of `steps` steps of size `e` on the standard normal target
+/// (gradient `-x`), as the matrix `[[a, b], [c, d]]` with `(x, p) -> (a x + b p, c x + d p)` on
+/// every coordinate. One step (half-step kick, drift, half-step kick) is
+/// `M = [[alpha, e], [gamma, alpha]]` with `alpha = 1 - e^2 / 2`, `gamma = -(e - e^3 / 4)`;
+/// its determinant is 1, so `M^L = U_{L-1}(alpha) M - U_{L-2}(alpha) I` with the Chebyshev
+/// polynomials of the second kind (`U_{-1} = 0`, `U_0 = 1`, `U_{k+1} = 2 alpha U_k - U_{k-1}`).
+#[inline]
+pub fn standard_leapfrog_map(e: f64, steps: usize) -> [f64; 4] {
+    let alpha = 1.0 - 0.5 * e * e;
+    let gamma = -(e - 0.25 * e * e * e);
+    if steps == 0 {
+        return [1.0, 0.0, 0.0, 1.0];
+    }
+    // (U_{L-2}, U_{L-1}).
+    let (mut before, mut last) = (0.0, 1.0);
+    for _ in 1..steps {
+        (before, last) = (last, 2.0 * alpha * last - before);
+    }
+    let diagonal = last * alpha - before;
+    [diagonal, last * e, last * gamma, diagonal]
+}
+
+/// One HMC chain on the standard normal `N(0, I_K)` (the whitened target of the estimator's
+/// draws), with the leapfrog trajectory applied as one linear map
+/// ([`standard_leapfrog_map`]). Each transition takes the random words of
+/// [`crate::hmc::Hmc::step`] in its order: `K / 2` words (rounded up) of ziggurat momenta, then
+/// one word for the step's jitter (low 32 bits) and the Metropolis uniform (high 32 bits).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WhitenedChain<const K: usize> {
+    config: HmcConfig,
+    position: SVector<f64, K>,
+    /// `|x|^2` of the position (`-2 log pi`).
+    norm_squared: f64,
+    proposed: u64,
+    accepted: u64,
+}
+
+impl<const K: usize> WhitenedChain<K> {
+    /// A chain at the origin (the prior mean).
+    pub fn at_origin(config: HmcConfig) -> Self {
+        Self {
+            config,
+            position: SVector::zeros(),
+            norm_squared: 0.0,
+            proposed: 0,
+            accepted: 0,
+        }
+    }
+
+    /// The current state.
+    pub fn position(&self) -> &SVector<f64, K> {
+        &self.position
+    }
+
+    /// Fraction of proposals accepted since the last [`warm_up`](Self::warm_up), `None` before
+    /// the first transition.
+    pub fn acceptance_rate(&self) -> Option<f64> {
+        (self.proposed > 0).then(|| self.accepted as f64 / self.proposed as f64)
+    }
+
+    /// Runs `iterations` transitions, then zeroes the acceptance counters.
+    pub fn warm_up<R: Rng + ?Sized>(&mut self, rng: &mut R, iterations: usize) {
+        for _ in 0..iterations {
+            self.step(rng);
+        }
+        self.proposed = 0;
+        self.accepted = 0;
+    }
+
+    /// One transition: fresh momentum `p ~ N(0, I)`, the jittered trajectory, and the
+    /// Metropolis test `accept with probability min(1, exp(H_0 - H_1))`, `H = (|x|^2 + |p|^2)
+    /// / 2`. A non-finite end point is rejected. Returns whether the proposal was accepted.
+    #[inline]
+    pub fn step<R: Rng + ?Sized>(&mut self, rng: &mut R) -> bool {
+        let mut p = SVector::<f64, K>::zeros();
+        ZigguratNormal.fill(rng, p.as_mut_slice());
+        let p_squared = p.norm_squared();
+        let h0 = 0.5 * self.norm_squared + 0.5 * p_squared;
+        let bits = rng.next_u64();
+        let to_unit = |b: u32| (f64::from(b) + 0.5) * (1.0 / 4_294_967_296.0);
+        let jitter = self.config.step_jitter() * (2.0 * to_unit(bits as u32) - 1.0);
+        let u = to_unit((bits >> 32) as u32);
+        let step = self.config.step_size() * (1.0 + jitter);
+        let [a, b, c, d] = standard_leapfrog_map(step, self.config.steps());
+        let x1 = self.position * a + p * b;
+        // H_1 = (|a x + b p|^2 + |c x + d p|^2) / 2 as a quadratic form in |x|^2, x.p, |p|^2.
+        let xp = self.position.dot(&p);
+        let h1 = 0.5 * ((a * a + c * c) * self.norm_squared + (b * b + d * d) * p_squared)
+            + (a * b + c * d) * xp;
+        self.proposed += 1;
+        let log_ratio = h0 - h1;
+        // `ln u <= u - 1`, and in floating point strictly below for every u of the 32-bit grid
+        // (their gap (u - 1)^2 / 2 is at least 2^-34 |u - 1|): so `u - 1 < log_ratio` accepts
+        // exactly when the test below would, without the logarithm. NaN (a non-finite end
+        // point) fails every comparison.
+        let accept = u - 1.0 < log_ratio || (log_ratio >= 0.0 || u.ln() < log_ratio);
+        if accept && h1.is_finite() {
+            self.position = x1;
+            self.norm_squared = x1.norm_squared();
+            self.accepted += 1;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+/// HMC draws: one chain on `N(0, I)` in whitened coordinates from `u = 0` ([`WhitenedChain`]),
+/// `burn_in` transitions discarded, every `thin`-th state mapped to `z = mu + L u`. Returns the
 /// acceptance rate over the kept transitions (`None` when `out` is empty).
 pub fn draw_hmc<const K: usize, R: Rng + ?Sized>(
     mean: &SVector<f64, K>,
@@ -114,13 +227,12 @@ pub fn draw_hmc<const K: usize, R: Rng + ?Sized>(
     rng: &mut R,
     out: &mut [SVector<f64, K>],
 ) -> Option<f64> {
-    let target = StandardGaussian::<K>;
-    let mut chain = Hmc::<K>::at_standard_origin(config.hmc);
-    chain.warm_up(&target, rng, config.burn_in);
+    let mut chain = WhitenedChain::<K>::at_origin(config.hmc);
+    chain.warm_up(rng, config.burn_in);
     let thin = config.thin.max(1);
     for z in out.iter_mut() {
         for _ in 0..thin {
-            chain.step(&target, rng);
+            chain.step(rng);
         }
         *z = affine_lower(mean, lower, chain.position());
     }
@@ -162,15 +274,14 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
             None
         }
         SamplerKind::Hmc => {
-            let target = StandardGaussian::<6>;
-            let mut chain = Hmc::<6>::at_standard_origin(config.hmc);
-            chain.warm_up(&target, rng, config.burn_in);
+            let mut chain = WhitenedChain::<6>::at_origin(config.hmc);
+            chain.warm_up(rng, config.burn_in);
             let thin = config.thin.max(1);
             let n = u.len();
             let mut cols = u.columns_mut();
             for k in 0..n {
                 for _ in 0..thin {
-                    chain.step(&target, rng);
+                    chain.step(rng);
                 }
                 for (col, &v) in cols.iter_mut().zip(chain.position().iter()) {
                     col[k] = v;
@@ -188,7 +299,7 @@ mod tests {
     use super::*;
     use crate::diagnostics::autocorrelation_ess;
     use crate::refit::{weighted_covariance, weighted_mean};
-    use rand::SeedableRng;
+    use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
     fn prior() -> (SVector<f64, 6>, SMatrix<f64, 6, 6>) {
@@ -287,6 +398,49 @@ mod tests {
             None
         );
         assert!(SamplerConfig { thin: 0, ..cfg }.validate().is_err());
+    }
+
+    #[test]
+    fn the_composed_trajectory_is_the_leapfrog() {
+        use crate::hmc::leapfrog;
+        use crate::target::StandardGaussian;
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for steps in [1usize, 3, 7] {
+            for _ in 0..200 {
+                let e = 0.05 + rng.random::<f64>();
+                let x0 = SVector::<f64, 6>::from_fn(|_, _| 4.0 * rng.random::<f64>() - 2.0);
+                let p0 = SVector::<f64, 6>::from_fn(|_, _| 4.0 * rng.random::<f64>() - 2.0);
+                let (mut x, mut p, mut g) = (x0, p0, -x0);
+                let l = leapfrog(&StandardGaussian::<6>, &mut x, &mut p, &mut g, e, steps);
+                let [a, b, c, d] = standard_leapfrog_map(e, steps);
+                assert!((x0 * a + p0 * b - x).amax() < 1e-14, "{steps} {e}");
+                assert!((x0 * c + p0 * d - p).amax() < 1e-14, "{steps} {e}");
+                assert!((l + 0.5 * (x0 * a + p0 * b).norm_squared()).abs() < 1e-13);
+                assert!((a - d).abs() < 1e-15);
+                // Symplectic: determinant 1.
+                assert!((a * d - b * c - 1.0).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn the_whitened_chain_decides_as_the_generic_one() {
+        // The same words, momenta and test: the chains agree step by step (their states
+        // differ only by rounding).
+        use crate::hmc::Hmc;
+        use crate::target::StandardGaussian;
+        let config = HmcConfig::default();
+        let mut fast = WhitenedChain::<6>::at_origin(config);
+        let mut slow = Hmc::<6>::at_standard_origin(config);
+        let mut rng_fast = ChaCha8Rng::seed_from_u64(12);
+        let mut rng_slow = ChaCha8Rng::seed_from_u64(12);
+        let target = StandardGaussian::<6>;
+        for _ in 0..20_000 {
+            assert_eq!(fast.step(&mut rng_fast), slow.step(&target, &mut rng_slow));
+            assert!((fast.position() - slow.position()).amax() < 1e-12);
+        }
+        assert_eq!(rng_fast.next_u64(), rng_slow.next_u64());
+        assert_eq!(fast.acceptance_rate(), slow.acceptance_rate());
     }
 
     #[test]
