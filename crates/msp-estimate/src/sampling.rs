@@ -184,27 +184,65 @@ impl<const K: usize> WhitenedChain<K> {
     /// / 2`. A non-finite end point is rejected. Returns whether the proposal was accepted.
     #[inline]
     pub fn step<R: Rng + ?Sized>(&mut self, rng: &mut R) -> bool {
+        let r = self.ahead(rng);
+        self.advance(&r)
+    }
+}
+
+/// Transitions per block of [`WhitenedChain::run`]: their random numbers are drawn first,
+/// then the chain runs through them.
+const BLOCK: usize = 64;
+
+/// One transition's random part, drawn ahead of the chain: the momentum, `|p|^2`, the
+/// trajectory's `a`, `b` and the quadratic form's `a^2 + c^2`, `b^2 + d^2`, `a b + c d`, and
+/// the Metropolis uniform.
+#[derive(Debug, Clone, Copy)]
+struct Ahead<const K: usize> {
+    p: SVector<f64, K>,
+    p_squared: f64,
+    a: f64,
+    b: f64,
+    form_x: f64,
+    form_p: f64,
+    form_xp: f64,
+    u: f64,
+}
+
+impl<const K: usize> WhitenedChain<K> {
+    /// The random part of one transition, as [`WhitenedChain::step`] draws and forms it.
+    #[inline(always)]
+    fn ahead<R: Rng + ?Sized>(&self, rng: &mut R) -> Ahead<K> {
         let mut p = SVector::<f64, K>::zeros();
         ZigguratNormal.fill(rng, p.as_mut_slice());
         let p_squared = p.norm_squared();
-        let h0 = 0.5 * self.norm_squared + 0.5 * p_squared;
         let bits = rng.next_u64();
         let to_unit = |b: u32| (f64::from(b) + 0.5) * (1.0 / 4_294_967_296.0);
         let jitter = self.config.step_jitter() * (2.0 * to_unit(bits as u32) - 1.0);
         let u = to_unit((bits >> 32) as u32);
         let step = self.config.step_size() * (1.0 + jitter);
         let [a, b, c, d] = standard_leapfrog_map(step, self.config.steps());
-        let x1 = self.position * a + p * b;
-        // H_1 = (|a x + b p|^2 + |c x + d p|^2) / 2 as a quadratic form in |x|^2, x.p, |p|^2.
-        let xp = self.position.dot(&p);
-        let h1 = 0.5 * ((a * a + c * c) * self.norm_squared + (b * b + d * d) * p_squared)
-            + (a * b + c * d) * xp;
+        Ahead {
+            p,
+            p_squared,
+            a,
+            b,
+            form_x: a * a + c * c,
+            form_p: b * b + d * d,
+            form_xp: a * b + c * d,
+            u,
+        }
+    }
+
+    /// The chain's part of one transition, as [`WhitenedChain::step`] forms it.
+    #[inline(always)]
+    fn advance(&mut self, r: &Ahead<K>) -> bool {
+        let h0 = 0.5 * self.norm_squared + 0.5 * r.p_squared;
+        let x1 = self.position * r.a + r.p * r.b;
+        let xp = self.position.dot(&r.p);
+        let h1 = 0.5 * (r.form_x * self.norm_squared + r.form_p * r.p_squared) + r.form_xp * xp;
         self.proposed += 1;
         let log_ratio = h0 - h1;
-        // `ln u <= u - 1`, and in floating point strictly below for every u of the 32-bit grid
-        // (their gap (u - 1)^2 / 2 is at least 2^-34 |u - 1|): so `u - 1 < log_ratio` accepts
-        // exactly when the test below would, without the logarithm. NaN (a non-finite end
-        // point) fails every comparison.
+        let u = r.u;
         let accept = u - 1.0 < log_ratio || (log_ratio >= 0.0 || u.ln() < log_ratio);
         if accept && h1.is_finite() {
             self.position = x1;
@@ -213,6 +251,50 @@ impl<const K: usize> WhitenedChain<K> {
             true
         } else {
             false
+        }
+    }
+
+    /// `burn_in` transitions (then the counters are zeroed) and `kept * thin` more, handing
+    /// every `thin`-th state and its index to `keep`: the states of [`WhitenedChain::warm_up`]
+    /// and [`WhitenedChain::step`] exactly, with each block's random numbers drawn before the
+    /// chain runs through them (the same words in the same order), so that the chain's short
+    /// loop is not interleaved with the generator's.
+    pub fn run<R: Rng + ?Sized, F: FnMut(usize, &SVector<f64, K>)>(
+        &mut self,
+        rng: &mut R,
+        burn_in: usize,
+        thin: usize,
+        kept: usize,
+        mut keep: F,
+    ) {
+        let thin = thin.max(1);
+        let total = burn_in + kept * thin;
+        let mut block = [Ahead {
+            p: SVector::zeros(),
+            p_squared: 0.0,
+            a: 0.0,
+            b: 0.0,
+            form_x: 0.0,
+            form_p: 0.0,
+            form_xp: 0.0,
+            u: 0.0,
+        }; BLOCK];
+        let mut done = 0;
+        while done < total {
+            let len = BLOCK.min(total - done);
+            for r in &mut block[..len] {
+                *r = self.ahead(rng);
+            }
+            for r in &block[..len] {
+                self.advance(r);
+                done += 1;
+                if done == burn_in {
+                    self.proposed = 0;
+                    self.accepted = 0;
+                } else if done > burn_in && (done - burn_in).is_multiple_of(thin) {
+                    keep((done - burn_in) / thin - 1, &self.position);
+                }
+            }
         }
     }
 }
@@ -228,14 +310,9 @@ pub fn draw_hmc<const K: usize, R: Rng + ?Sized>(
     out: &mut [SVector<f64, K>],
 ) -> Option<f64> {
     let mut chain = WhitenedChain::<K>::at_origin(config.hmc);
-    chain.warm_up(rng, config.burn_in);
-    let thin = config.thin.max(1);
-    for z in out.iter_mut() {
-        for _ in 0..thin {
-            chain.step(rng);
-        }
-        *z = affine_lower(mean, lower, chain.position());
-    }
+    chain.run(rng, config.burn_in, config.thin, out.len(), |i, u| {
+        out[i] = affine_lower(mean, lower, u);
+    });
     chain.acceptance_rate()
 }
 
@@ -275,18 +352,13 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
         }
         SamplerKind::Hmc => {
             let mut chain = WhitenedChain::<6>::at_origin(config.hmc);
-            chain.warm_up(rng, config.burn_in);
-            let thin = config.thin.max(1);
             let n = u.len();
             let mut cols = u.columns_mut();
-            for k in 0..n {
-                for _ in 0..thin {
-                    chain.step(rng);
-                }
-                for (col, &v) in cols.iter_mut().zip(chain.position().iter()) {
+            chain.run(rng, config.burn_in, config.thin, n, |k, x| {
+                for (col, &v) in cols.iter_mut().zip(x.iter()) {
                     col[k] = v;
                 }
-            }
+            });
             chain.acceptance_rate()
         }
     };
@@ -441,6 +513,32 @@ mod tests {
         }
         assert_eq!(rng_fast.next_u64(), rng_slow.next_u64());
         assert_eq!(fast.acceptance_rate(), slow.acceptance_rate());
+    }
+
+    #[test]
+    fn the_blocked_run_is_the_chain_step_by_step() {
+        for (burn_in, thin, kept) in [(0, 1, 1), (4, 1, 200), (3, 2, 63), (70, 3, 50)] {
+            let config = HmcConfig::default();
+            let mut blocked = WhitenedChain::<6>::at_origin(config);
+            let mut single = WhitenedChain::<6>::at_origin(config);
+            let mut rng_blocked = ChaCha8Rng::seed_from_u64(21);
+            let mut rng_single = ChaCha8Rng::seed_from_u64(21);
+            let mut states = Vec::new();
+            blocked.run(&mut rng_blocked, burn_in, thin, kept, |i, x| {
+                assert_eq!(i, states.len());
+                states.push(*x);
+            });
+            single.warm_up(&mut rng_single, burn_in);
+            for state in &states {
+                for _ in 0..thin {
+                    single.step(&mut rng_single);
+                }
+                assert_eq!(state, single.position());
+            }
+            assert_eq!(states.len(), kept);
+            assert_eq!(blocked, single);
+            assert_eq!(rng_blocked.next_u64(), rng_single.next_u64());
+        }
     }
 
     #[test]
