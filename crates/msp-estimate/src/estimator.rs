@@ -431,6 +431,7 @@ impl Estimator {
         }
         // (11) L_m, then (12)-(15).
         let (belief, summary) = refit::normalise_and_refit_soa(
+            self.simd,
             &self.particles,
             &self.log_weights,
             max_log_weight,

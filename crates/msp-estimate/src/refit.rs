@@ -172,13 +172,8 @@ pub fn normalise_and_refit<const K: usize>(
     let mut sum = 0.0;
     let mut first = SVector::<f64, K>::zeros();
     for ((z, &l), w) in particles.iter().zip(log_weights).zip(weights.iter_mut()) {
-        let d = l - max_log_weight;
         // Negligible ratios (and NaN, -inf) are exactly 0, as in `weights::normalise`.
-        let e = if d > crate::weights::NEGLIGIBLE_LOG_RATIO {
-            d.exp()
-        } else {
-            0.0
-        };
+        let e = crate::weights::weight_exp(l - max_log_weight);
         *w = e;
         if e > 0.0 {
             sum += e;
@@ -228,6 +223,7 @@ pub fn normalise_and_refit<const K: usize>(
 /// weights and lists the positive ones in `index` (as long as the particles), then both passes
 /// run over that list.
 pub(crate) fn normalise_and_refit_soa(
+    simd: crate::soa::Dispatch,
     particles: &crate::soa::Particles,
     log_weights: &[f64],
     max_log_weight: f64,
@@ -247,7 +243,7 @@ pub(crate) fn normalise_and_refit_soa(
             max_log_weight,
         });
     }
-    let m = crate::soa::exp_weights(log_weights, max_log_weight, weights, index);
+    let m = crate::soa::exp_weights(simd, log_weights, max_log_weight, weights, index);
     let sums = crate::soa::refit_sums(particles, weights, &index[..m]);
     let cov = floor_covariance(&sums.cov, floor_std)?;
     let belief = msp_types::Gaussian::new(sums.mean, cov)?;

@@ -393,32 +393,116 @@ fn wall_lane<S: Simd, const AB: bool, const SOD: bool, const FORCE: bool>(
 }
 
 /// The unnormalised weights of pass 1 of [`crate::refit::normalise_and_refit`]:
-/// `weights[k] = exp(l_k - max)`, exactly 0 below [`crate::weights::NEGLIGIBLE_LOG_RATIO`] (and
-/// for NaN or `-inf`); returns how many are positive, their indices in `index[..m]` in
-/// particle order.
-#[inline(always)]
+/// `weights[k] = exp(l_k - max)` by [`crate::weights::weight_exp`], exactly 0 below
+/// [`crate::weights::NEGLIGIBLE_LOG_RATIO`] (and for NaN or `-inf`); returns how many are
+/// positive, their indices in `index[..m]` in particle order.
 pub(crate) fn exp_weights(
+    simd: Dispatch,
     log_weights: &[f64],
     max_log_weight: f64,
     weights: &mut [f64],
     index: &mut [u32],
 ) -> usize {
+    simd.run(ExpWeights {
+        log_weights,
+        max_log_weight,
+        weights,
+    });
     let n = log_weights.len();
-    let weights = &mut weights[..n];
+    let weights = &weights[..n];
     let index = &mut index[..n];
     let mut m = 0;
-    for k in 0..n {
-        let d = log_weights[k] - max_log_weight;
-        let e = if d > crate::weights::NEGLIGIBLE_LOG_RATIO {
-            d.exp()
-        } else {
-            0.0
-        };
-        weights[k] = e;
+    for (k, &e) in weights.iter().enumerate() {
         index[m] = k as u32;
         m += usize::from(e > 0.0);
     }
     m
+}
+
+struct ExpWeights<'a> {
+    log_weights: &'a [f64],
+    max_log_weight: f64,
+    weights: &'a mut [f64],
+}
+
+impl WithSimd for ExpWeights<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, s: S) {
+        let n = self.log_weights.len();
+        let (l_head, l_tail) = S::as_simd_f64s(self.log_weights);
+        let (w_head, w_tail) = S::as_mut_simd_f64s(&mut self.weights[..n]);
+        let max = s.splat_f64s(self.max_log_weight);
+        for (w, &l) in w_head.iter_mut().zip(l_head) {
+            *w = weight_lanes(s, s.sub_f64s(l, max));
+        }
+        let scalar = pulp::Scalar::new();
+        for (w, &l) in w_tail.iter_mut().zip(l_tail) {
+            *w = weight_lanes(scalar, l - self.max_log_weight);
+        }
+    }
+}
+
+/// `exp(d)` for `d > NEGLIGIBLE_LOG_RATIO`, else 0 (NaN and `-inf` too), lane by lane:
+/// [`exp_lanes`] behind the threshold.
+#[inline(always)]
+pub(crate) fn weight_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
+    let keep = s.greater_than_f64s(d, s.splat_f64s(crate::weights::NEGLIGIBLE_LOG_RATIO));
+    s.select_f64s(keep, exp_lanes(s, d), s.splat_f64s(0.0))
+}
+
+/// `exp(d)` on `[-37, 0]` (the normalised log-weights), lane by lane, the same operations on
+/// every instruction set: `d = k ln 2 + r` with `k = round(d / ln 2)` (by adding and
+/// subtracting `1.5 * 2^52`) and Cody and Waite's two-part `ln 2`, `exp(r)` by its Taylor
+/// series to `r^13 / 13!` (for `|r| <= ln 2 / 2` the next term is below `5e-18`) in Horner's
+/// form, times `2^k` built in the exponent bits. Within 2 ulp of the correctly rounded value
+/// (tested against libm); `exp(0) = 1` exactly. Outside `[-37, 0]` the result is unspecified.
+#[inline(always)]
+pub(crate) fn exp_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
+    /// `1.5 * 2^52`: adding it rounds to an integer in the low mantissa bits.
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    /// `ln 2` in two parts; the first has 10 trailing zero bits, so `k * LN2_HI` is exact.
+    const LN2_HI: f64 = 6.931_457_519_531_25e-1;
+    const LN2_LO: f64 = 1.428_606_820_309_417_3e-6;
+    /// `1 / k!` for `k = 13` down to 2.
+    const INV_FACTORIAL: [f64; 12] = [
+        1.0 / 6_227_020_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+    ];
+    let t = s.add_f64s(
+        s.mul_f64s(d, s.splat_f64s(core::f64::consts::LOG2_E)),
+        s.splat_f64s(MAGIC),
+    );
+    let k = s.sub_f64s(t, s.splat_f64s(MAGIC));
+    let r = s.sub_f64s(
+        s.sub_f64s(d, s.mul_f64s(k, s.splat_f64s(LN2_HI))),
+        s.mul_f64s(k, s.splat_f64s(LN2_LO)),
+    );
+    let mut p = s.splat_f64s(INV_FACTORIAL[0]);
+    for &c in &INV_FACTORIAL[1..] {
+        p = s.add_f64s(s.mul_f64s(p, r), s.splat_f64s(c));
+    }
+    let one = s.splat_f64s(1.0);
+    p = s.add_f64s(s.mul_f64s(p, r), one);
+    p = s.add_f64s(s.mul_f64s(p, r), one);
+    // 2^k: (k + 1023) << 52, with k the integer in t's low bits (wrapping arithmetic).
+    let k_bits = s.sub_u64s(s.transmute_u64s_f64s(t), s.splat_u64s(MAGIC.to_bits()));
+    let scale = s.mul_u64s(
+        s.add_u64s(k_bits, s.splat_u64s(1023)),
+        s.splat_u64s(1 << 52),
+    );
+    s.mul_f64s(p, s.transmute_f64s_u64s(scale))
 }
 
 /// The sums of the refit over the particles `index[..m]` (those of positive weight, in

@@ -8,6 +8,16 @@ use crate::error::{EstimateError, Result};
 /// NaN and `-inf` to 0.
 pub const NEGLIGIBLE_LOG_RATIO: f64 = -36.04365338911715;
 
+/// A log-weight ratio `d = l_i - max` as a weight: `exp(d)` for `d > NEGLIGIBLE_LOG_RATIO`,
+/// else exactly 0 (NaN and `-inf` too). The exponential is the crate's own polynomial (within
+/// 2 ulp of the correctly rounded value, `exp(0) = 1` exactly), the same operations as the
+/// estimator's vectorised loop on every instruction set, so a weight does not depend on the
+/// machine's libm or on the instruction set.
+#[inline]
+pub fn weight_exp(d: f64) -> f64 {
+    crate::soa::weight_lanes(pulp::Scalar::new(), d)
+}
+
 /// What the normalised weights look like.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WeightSummary {
@@ -21,7 +31,7 @@ pub struct WeightSummary {
 }
 
 /// Turns log-weights into normalised weights `w_i = exp(l_i) / L_m` in `weights` (the same
-/// length), subtracting the largest log-weight first so nothing overflows. NaN log-weights
+/// length; the exponential of [`weight_exp`]), subtracting the largest log-weight first so nothing overflows. NaN log-weights
 /// count as zero weight, and so do those below [`NEGLIGIBLE_LOG_RATIO`] relative to the largest.
 ///
 /// # Errors
@@ -45,12 +55,7 @@ pub fn normalise(log_weights: &[f64], weights: &mut [f64]) -> Result<WeightSumma
     }
     let mut sum = 0.0;
     for (w, &l) in weights.iter_mut().zip(log_weights) {
-        let d = l - max;
-        let e = if d > NEGLIGIBLE_LOG_RATIO {
-            d.exp()
-        } else {
-            0.0
-        };
+        let e = weight_exp(l - max);
         *w = e;
         sum += e;
     }
@@ -97,6 +102,34 @@ mod tests {
         assert!((s.effective_sample_size - effective_sample_size(&w)).abs() < 1e-12);
         assert!((s.max_weight - 1.0 / z).abs() < 1e-15);
         assert!((s.log_normaliser - (-1000.0 + z.ln())).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_weight_exponential_is_within_two_ulp_of_libm() {
+        assert_eq!(weight_exp(0.0), 1.0);
+        assert_eq!(weight_exp(-0.0), 1.0);
+        assert_eq!(weight_exp(NEGLIGIBLE_LOG_RATIO), 0.0);
+        assert_eq!(weight_exp(f64::NEG_INFINITY), 0.0);
+        assert_eq!(weight_exp(f64::NAN), 0.0);
+        let mut worst = 0.0f64;
+        let n = 200_000;
+        for i in 0..=n {
+            // The whole range, and the neighbourhood of each multiple of ln 2 / 2 (the range
+            // reduction's switch points).
+            let d = NEGLIGIBLE_LOG_RATIO * (i as f64 / n as f64) * (1.0 - 1e-12);
+            for x in [
+                d,
+                (d / std::f64::consts::LN_2 * 2.0).round() * std::f64::consts::LN_2 / 2.0,
+            ] {
+                if x > NEGLIGIBLE_LOG_RATIO {
+                    let want = x.exp();
+                    let ulp = (want.next_up() - want).abs();
+                    worst = worst.max((weight_exp(x) - want).abs() / ulp);
+                }
+            }
+        }
+        eprintln!("weight_exp: worst error {worst:.2} ulp against libm");
+        assert!(worst <= 2.0, "{worst} ulp");
     }
 
     #[test]
