@@ -285,6 +285,7 @@ impl Estimator {
             self.particles_aos_spare.set(v);
         }
         let acceptance_rate = sampling::draw_soa(
+            self.simd,
             predicted.mean(),
             &lower,
             &self.config.sampler,

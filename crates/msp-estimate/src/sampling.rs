@@ -338,6 +338,7 @@ pub fn draw<const K: usize, R: Rng + ?Sized>(
 /// draws): the same random words in the same order and the same operations, so the same
 /// particles bit for bit.
 pub(crate) fn draw_soa<R: Rng + ?Sized>(
+    simd: crate::soa::Dispatch,
     mean: &SVector<f64, 6>,
     lower: &SMatrix<f64, 6, 6>,
     config: &SamplerConfig,
@@ -362,7 +363,7 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
             chain.acceptance_rate()
         }
     };
-    crate::soa::map_lower(mean, lower, u, z);
+    crate::soa::map_lower(simd, mean, lower, u, z);
     rate
 }
 

@@ -124,42 +124,69 @@ pub(crate) fn fill_normals<R: Rng + ?Sized>(rng: &mut R, u: &mut Particles) {
 /// `z = mu + L u` for every particle (the lower triangle of `lower`; the upper is not read),
 /// with the operations of [`crate::sampling::affine_lower`]: `z_i = mu_i + L_i0 u_0 + ... +
 /// L_ii u_i`, summed left to right.
-#[inline(always)]
 pub(crate) fn map_lower(
+    simd: Dispatch,
     mean: &Vector6<f64>,
     lower: &Matrix6<f64>,
     u: &Particles,
     z: &mut Particles,
 ) {
-    let n = u.len();
-    let [u0, u1, u2, u3, u4, u5] = u.columns();
-    let (u0, u1, u2, u3, u4, u5) = (&u0[..n], &u1[..n], &u2[..n], &u3[..n], &u4[..n], &u5[..n]);
-    let [z0, z1, z2, z3, z4, z5] = z.columns_mut();
-    let (z0, z1, z2, z3, z4, z5) = (
-        &mut z0[..n],
-        &mut z1[..n],
-        &mut z2[..n],
-        &mut z3[..n],
-        &mut z4[..n],
-        &mut z5[..n],
-    );
-    let l = |i: usize, j: usize| lower[(i, j)];
-    let m = |i: usize| mean[i];
-    for k in 0..n {
-        let (a, b, c, d, e, f) = (u0[k], u1[k], u2[k], u3[k], u4[k], u5[k]);
-        z0[k] = m(0) + l(0, 0) * a;
-        z1[k] = m(1) + l(1, 0) * a + l(1, 1) * b;
-        z2[k] = m(2) + l(2, 0) * a + l(2, 1) * b + l(2, 2) * c;
-        z3[k] = m(3) + l(3, 0) * a + l(3, 1) * b + l(3, 2) * c + l(3, 3) * d;
-        z4[k] = m(4) + l(4, 0) * a + l(4, 1) * b + l(4, 2) * c + l(4, 3) * d + l(4, 4) * e;
-        z5[k] = m(5)
-            + l(5, 0) * a
-            + l(5, 1) * b
-            + l(5, 2) * c
-            + l(5, 3) * d
-            + l(5, 4) * e
-            + l(5, 5) * f;
+    simd.run(MapLower { mean, lower, u, z });
+}
+
+struct MapLower<'a> {
+    mean: &'a Vector6<f64>,
+    lower: &'a Matrix6<f64>,
+    u: &'a Particles,
+    z: &'a mut Particles,
+}
+
+impl WithSimd for MapLower<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, s: S) {
+        let n = self.u.len();
+        let u = self.u.columns();
+        let split = u.map(|c| S::as_simd_f64s(&c[..n]));
+        let (u_head, u_tail) = (split.map(|c| c.0), split.map(|c| c.1));
+        let [z0, z1, z2, z3, z4, z5] = self.z.columns_mut();
+        let (z0h, z0t) = S::as_mut_simd_f64s(&mut z0[..n]);
+        let (z1h, z1t) = S::as_mut_simd_f64s(&mut z1[..n]);
+        let (z2h, z2t) = S::as_mut_simd_f64s(&mut z2[..n]);
+        let (z3h, z3t) = S::as_mut_simd_f64s(&mut z3[..n]);
+        let (z4h, z4t) = S::as_mut_simd_f64s(&mut z4[..n]);
+        let (z5h, z5t) = S::as_mut_simd_f64s(&mut z5[..n]);
+        let (mean, lower) = (self.mean, self.lower);
+        for k in 0..z0h.len() {
+            let v: [S::f64s; 6] = core::array::from_fn(|j| u_head[j][k]);
+            let z = map_lanes(s, mean, lower, v);
+            (z0h[k], z1h[k], z2h[k], z3h[k], z4h[k], z5h[k]) = (z[0], z[1], z[2], z[3], z[4], z[5]);
+        }
+        let scalar = pulp::Scalar::new();
+        for k in 0..z0t.len() {
+            let v: [f64; 6] = core::array::from_fn(|j| u_tail[j][k]);
+            let z = map_lanes(scalar, mean, lower, v);
+            (z0t[k], z1t[k], z2t[k], z3t[k], z4t[k], z5t[k]) = (z[0], z[1], z[2], z[3], z[4], z[5]);
+        }
     }
+}
+
+/// [`map_lower`] on one vector of particles.
+#[inline(always)]
+fn map_lanes<S: Simd>(
+    s: S,
+    mean: &Vector6<f64>,
+    lower: &Matrix6<f64>,
+    u: [S::f64s; 6],
+) -> [S::f64s; 6] {
+    core::array::from_fn(|i| {
+        let mut acc = s.splat_f64s(mean[i]);
+        for (j, &uj) in u.iter().enumerate().take(i + 1) {
+            acc = s.add_f64s(acc, s.mul_f64s(s.splat_f64s(lower[(i, j)]), uj));
+        }
+        acc
+    })
 }
 
 /// The position model of a wall contact, as [`crate::likelihood::WallResidual`] reads it.
