@@ -87,8 +87,6 @@ pub struct Estimator {
     particles_aos_spare: Cell<Vec<FeatureVector>>,
     /// Per particle: the cosine of the force to the wall normal (wall contacts).
     cosines: Vec<f64>,
-    /// The particles of positive weight, in order (the refit's loops).
-    index: Vec<u32>,
     /// The instruction set of the loops over particles.
     simd: soa::Dispatch,
     touch_log: Vec<f64>,
@@ -153,7 +151,6 @@ impl Estimator {
             particles_aos: OnceCell::new(),
             particles_aos_spare: Cell::new(Vec::with_capacity(n)),
             cosines: vec![0.0; n],
-            index: vec![0; n],
             simd: soa::Dispatch::detect(),
             touch_log: vec![0.0; n],
             vision_log: vec![0.0; n],
@@ -437,7 +434,6 @@ impl Estimator {
             &self.log_weights,
             max_log_weight,
             &mut self.weights,
-            &mut self.index,
             self.config.floor_std_m,
         )?;
         Ok(Estimate {

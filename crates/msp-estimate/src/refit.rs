@@ -150,7 +150,10 @@ pub fn symmetric_eigen<const K: usize>(
 /// estimator runs them: pass 1 forms `e_i = exp(l_i - max)`, `L = sum e_i` and `sum e_i z_i`;
 /// pass 2 stores `w_i = e_i / L` in `weights` and accumulates the centred covariance and
 /// `sum w_i^2`. `max_log_weight` must be the largest of `log_weights` (NaN entries count as zero
-/// weight). The result equals [`crate::weights::normalise`] followed by [`refit`].
+/// weight). The result equals [`crate::weights::normalise`] followed by [`refit`] up to
+/// rounding: every sum over particles runs in [`LANES`] partial sums (particle `i` in partial
+/// `i % LANES`, combined as `(s0 + s1) + (s2 + s3)`), the order of the estimator's vectorised
+/// loops, which give the same result bit for bit.
 ///
 /// # Errors
 /// [`crate::EstimateError::NoParticleExplainsMeasurement`] when `max_log_weight` is not finite
@@ -169,38 +172,49 @@ pub fn normalise_and_refit<const K: usize>(
             max_log_weight,
         });
     }
-    let mut sum = 0.0;
-    let mut first = SVector::<f64, K>::zeros();
-    for ((z, &l), w) in particles.iter().zip(log_weights).zip(weights.iter_mut()) {
+    // Every sum over particles is kept in LANES partial sums, particle i in partial i % LANES,
+    // combined as (s0 + s1) + (s2 + s3): the order of the estimator's vectorised loops.
+    let mut sum = [0.0; LANES];
+    let mut first = [SVector::<f64, K>::zeros(); LANES];
+    for (i, ((z, &l), w)) in particles
+        .iter()
+        .zip(log_weights)
+        .zip(weights.iter_mut())
+        .enumerate()
+    {
         // Negligible ratios (and NaN, -inf) are exactly 0, as in `weights::normalise`.
         let e = crate::weights::weight_exp(l - max_log_weight);
         *w = e;
         if e > 0.0 {
-            sum += e;
-            first.axpy(e, z, 1.0);
+            sum[i % LANES] += e;
+            first[i % LANES] += z * e;
         }
     }
+    let sum = combine_lanes(sum);
     let inv = 1.0 / sum;
-    let mean = first * inv;
-    let mut cov = SMatrix::<f64, K, K>::zeros();
-    let mut sum_sq = 0.0;
+    let mean = SVector::<f64, K>::from_fn(|j, _| combine_lanes(first.map(|f| f[j])) * inv);
+    let mut cov = [SMatrix::<f64, K, K>::zeros(); LANES];
+    let mut sum_sq = [0.0; LANES];
     let mut max_weight = 0.0f64;
-    for (z, w) in particles.iter().zip(weights.iter_mut()) {
+    for (i, (z, w)) in particles.iter().zip(weights.iter_mut()).enumerate() {
         if *w > 0.0 {
             *w *= inv;
             let wv = *w;
-            sum_sq += wv * wv;
+            sum_sq[i % LANES] += wv * wv;
             max_weight = max_weight.max(wv);
             let d = z - mean;
             // Lower triangle only, mirrored below (measured faster than nalgebra's `ger`).
+            let c = &mut cov[i % LANES];
             for j in 0..K {
                 let wd = wv * d[j];
                 for i in j..K {
-                    cov[(i, j)] += wd * d[i];
+                    c[(i, j)] += wd * d[i];
                 }
             }
         }
     }
+    let sum_sq = combine_lanes(sum_sq);
+    let mut cov = SMatrix::<f64, K, K>::from_fn(|i, j| combine_lanes(cov.map(|c| c[(i, j)])));
     for j in 0..K {
         for i in (j + 1)..K {
             cov[(j, i)] = cov[(i, j)];
@@ -218,33 +232,36 @@ pub fn normalise_and_refit<const K: usize>(
     ))
 }
 
+/// The number of partial sums the refit's sums over particles run in (see
+/// [`normalise_and_refit`]): four, whatever the instruction set.
+pub const LANES: usize = 4;
+
+/// The partial sums combined in a fixed order, `(s0 + s1) + (s2 + s3)`.
+#[inline]
+pub(crate) fn combine_lanes(s: [f64; LANES]) -> f64 {
+    (s[0] + s[1]) + (s[2] + s[3])
+}
+
 /// [`normalise_and_refit`] on the estimator's coordinate-major particles, with the same
-/// operations in the same order (so a bit-identical result): pass 1 forms the unnormalised
-/// weights and lists the positive ones in `index` (as long as the particles), then both passes
-/// run over that list.
+/// operations in the same order (so a bit-identical result), whole vectors of particles at a
+/// time.
 pub(crate) fn normalise_and_refit_soa(
     simd: crate::soa::Dispatch,
     particles: &crate::soa::Particles,
     log_weights: &[f64],
     max_log_weight: f64,
     weights: &mut [f64],
-    index: &mut [u32],
     floor_std: f64,
 ) -> Result<(msp_types::Gaussian<6>, crate::weights::WeightSummary)> {
     let n = particles.len();
-    if !max_log_weight.is_finite()
-        || log_weights.len() != n
-        || weights.len() != n
-        || index.len() != n
-        || n == 0
-    {
+    if !max_log_weight.is_finite() || log_weights.len() != n || weights.len() != n || n == 0 {
         return Err(crate::EstimateError::NoParticleExplainsMeasurement {
             particles: log_weights.len(),
             max_log_weight,
         });
     }
-    let m = crate::soa::exp_weights(simd, log_weights, max_log_weight, weights, index);
-    let sums = crate::soa::refit_sums(particles, weights, &index[..m]);
+    crate::soa::exp_weights(simd, log_weights, max_log_weight, weights);
+    let sums = crate::soa::refit_sums(simd, particles, weights);
     let cov = floor_covariance(&sums.cov, floor_std)?;
     let belief = msp_types::Gaussian::new(sums.mean, cov)?;
     Ok((

@@ -16,6 +16,7 @@ use rand::Rng;
 use pulp::{Simd, WithSimd};
 
 use crate::normal::ZigguratNormal;
+use crate::refit::LANES;
 
 /// The instruction set the loops over particles run with: the best the CPU offers (AVX2 on
 /// x86-64-v3 machines, else the baseline), chosen at run time by pulp. Every loop computes the
@@ -180,13 +181,15 @@ fn map_lanes<S: Simd>(
     lower: &Matrix6<f64>,
     u: [S::f64s; 6],
 ) -> [S::f64s; 6] {
-    core::array::from_fn(|i| {
+    let mut z = u;
+    for (i, zi) in z.iter_mut().enumerate() {
         let mut acc = s.splat_f64s(mean[i]);
         for (j, &uj) in u.iter().enumerate().take(i + 1) {
             acc = s.add_f64s(acc, s.mul_f64s(s.splat_f64s(lower[(i, j)]), uj));
         }
-        acc
-    })
+        *zi = acc;
+    }
+    z
 }
 
 /// The position model of a wall contact, as [`crate::likelihood::WallResidual`] reads it.
@@ -421,29 +424,18 @@ fn wall_lane<S: Simd, const AB: bool, const SOD: bool, const FORCE: bool>(
 
 /// The unnormalised weights of pass 1 of [`crate::refit::normalise_and_refit`]:
 /// `weights[k] = exp(l_k - max)` by [`crate::weights::weight_exp`], exactly 0 below
-/// [`crate::weights::NEGLIGIBLE_LOG_RATIO`] (and for NaN or `-inf`); returns how many are
-/// positive, their indices in `index[..m]` in particle order.
+/// [`crate::weights::NEGLIGIBLE_LOG_RATIO`] (and for NaN or `-inf`).
 pub(crate) fn exp_weights(
     simd: Dispatch,
     log_weights: &[f64],
     max_log_weight: f64,
     weights: &mut [f64],
-    index: &mut [u32],
-) -> usize {
+) {
     simd.run(ExpWeights {
         log_weights,
         max_log_weight,
         weights,
     });
-    let n = log_weights.len();
-    let weights = &weights[..n];
-    let index = &mut index[..n];
-    let mut m = 0;
-    for (k, &e) in weights.iter().enumerate() {
-        index[m] = k as u32;
-        m += usize::from(e > 0.0);
-    }
-    m
 }
 
 struct ExpWeights<'a> {
@@ -532,9 +524,8 @@ pub(crate) fn exp_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
     s.mul_f64s(p, s.transmute_f64s_u64s(scale))
 }
 
-/// The sums of the refit over the particles `index[..m]` (those of positive weight, in
-/// particle order), as [`crate::refit::normalise_and_refit`] forms them: pass 1 the sum of
-/// the unnormalised weights `e` and `sum e z`; pass 2 (after `w = e / sum`, stored back in
+/// The sums of the refit, as [`crate::refit::normalise_and_refit`] forms them: pass 1 the sum
+/// of the unnormalised weights `e` and `sum e z`; pass 2 (after `w = e / sum`, stored back in
 /// `weights`) the lower triangle of `sum w (z - mu)(z - mu)^T` and `sum w^2`, `max w`.
 pub(crate) struct RefitSums {
     /// `sum e`.
@@ -550,45 +541,166 @@ pub(crate) struct RefitSums {
 }
 
 /// See [`RefitSums`].
+pub(crate) fn refit_sums(simd: Dispatch, z: &Particles, weights: &mut [f64]) -> RefitSums {
+    simd.run(RefitSumsOp { z, weights })
+}
+
+struct RefitSumsOp<'a> {
+    z: &'a Particles,
+    weights: &'a mut [f64],
+}
+
+impl WithSimd for RefitSumsOp<'_> {
+    type Output = RefitSums;
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) -> RefitSums {
+        if S::F64_LANES > LANES || !LANES.is_multiple_of(S::F64_LANES) {
+            // Wider vectors than the partial sums (not dispatched to today).
+            return refit_sums_in(pulp::Scalar::new(), self.z, self.weights);
+        }
+        refit_sums_in(simd, self.z, self.weights)
+    }
+}
+
+/// A block of [`LANES`] particles of one quantity, in `LANES / S::F64_LANES` vectors.
+type Block<S> = [<S as Simd>::f64s; LANES];
+
+/// Block `b` of `col` (particles `LANES b ..`), padded with zeros past the end.
 #[inline(always)]
-pub(crate) fn refit_sums(z: &Particles, weights: &mut [f64], index: &[u32]) -> RefitSums {
+fn load_block<S: Simd>(s: S, col: &[f64], b: usize) -> Block<S> {
+    let g = LANES / S::F64_LANES;
+    let mut out = [s.splat_f64s(0.0); LANES];
+    let start = b * LANES;
+    if start + LANES <= col.len() {
+        let (v, _) = S::as_simd_f64s(&col[start..start + LANES]);
+        out[..g].copy_from_slice(v);
+    } else {
+        let mut pad = [0.0; LANES];
+        pad[..col.len() - start].copy_from_slice(&col[start..]);
+        let (v, _) = S::as_simd_f64s(&pad);
+        out[..g].copy_from_slice(v);
+    }
+    out
+}
+
+/// The partial sums of a block combined as [`crate::refit::combine_lanes`] does.
+#[inline(always)]
+fn reduce_block<S: Simd>(_s: S, acc: &Block<S>) -> f64 {
+    let g = LANES / S::F64_LANES;
+    let mut lanes = [0.0; LANES];
+    let (v, _) = S::as_mut_simd_f64s(&mut lanes);
+    v.copy_from_slice(&acc[..g]);
+    crate::refit::combine_lanes(lanes)
+}
+
+/// The refit's sums over every particle, [`LANES`] at a time: particle `k` in partial sum
+/// `k % LANES` (a zero weight adds exactly nothing, so this is the order of
+/// [`crate::refit::normalise_and_refit`] over its positive weights), the partial sums combined
+/// as `(s0 + s1) + (s2 + s3)`. The last block is padded with zero weights and coordinates.
+#[inline(always)]
+fn refit_sums_in<S: Simd>(s: S, z: &Particles, weights: &mut [f64]) -> RefitSums {
     let n = z.len();
     let cols = z.columns();
     let cols: [&[f64]; 6] = core::array::from_fn(|j| &cols[j][..n]);
     let weights = &mut weights[..n];
-    let mut sum = 0.0;
-    let mut first = [0.0f64; 6];
-    for &k in index {
-        let k = k as usize;
-        let e = weights[k];
-        sum += e;
-        for j in 0..6 {
-            first[j] += e * cols[j][k];
+    let g = LANES / S::F64_LANES;
+    let zero = s.splat_f64s(0.0);
+    let blocks = n.div_ceil(LANES);
+    // Pass 1: sum e and sum e z.
+    let mut acc_e = [zero; LANES];
+    let mut acc_z = [[zero; LANES]; 6];
+    for b in 0..blocks {
+        let e = load_block(s, weights, b);
+        let mut positive = [s.greater_than_f64s(zero, zero); LANES];
+        for v in 0..g {
+            positive[v] = s.greater_than_f64s(e[v], zero);
+            acc_e[v] = s.add_f64s(acc_e[v], e[v]);
         }
-    }
-    let inv = 1.0 / sum;
-    let mean = Vector6::from_fn(|j, _| first[j] * inv);
-    let mut cov = [[0.0f64; 6]; 6];
-    let mut sum_sq = 0.0;
-    let mut max_weight = 0.0f64;
-    for &k in index {
-        let k = k as usize;
-        let w = weights[k] * inv;
-        weights[k] = w;
-        sum_sq += w * w;
-        max_weight = max_weight.max(w);
-        let d: [f64; 6] = core::array::from_fn(|j| cols[j][k] - mean[j]);
-        for j in 0..6 {
-            let wd = w * d[j];
-            for i in j..6 {
-                cov[j][i] += wd * d[i];
+        for (acc, col) in acc_z.iter_mut().zip(&cols) {
+            let zj = load_block(s, col, b);
+            for v in 0..g {
+                let ez = s.select_f64s(positive[v], s.mul_f64s(zj[v], e[v]), zero);
+                acc[v] = s.add_f64s(acc[v], ez);
             }
         }
     }
-    let cov = Matrix6::from_fn(|i, j| if i >= j { cov[j][i] } else { cov[i][j] });
+    let sum = reduce_block(s, &acc_e);
+    let inv = 1.0 / sum;
+    let mut mean = [0.0; 6];
+    for (m, acc) in mean.iter_mut().zip(&acc_z) {
+        *m = reduce_block(s, acc) * inv;
+    }
+    // Pass 2: w = e / sum, then sum w^2, max w and the lower triangle of sum w d d^T.
+    let inv_v = s.splat_f64s(inv);
+    let mut mean_v = [zero; 6];
+    for (v, &m) in mean_v.iter_mut().zip(&mean) {
+        *v = s.splat_f64s(m);
+    }
+    let mut acc_sq = [zero; LANES];
+    let mut acc_max = [zero; LANES];
+    let mut acc_cov = [[[zero; LANES]; 6]; 6];
+    for b in 0..blocks {
+        let mut w = load_block(s, weights, b);
+        let mut positive = [s.greater_than_f64s(zero, zero); LANES];
+        for v in 0..g {
+            positive[v] = s.greater_than_f64s(w[v], zero);
+            w[v] = s.mul_f64s(w[v], inv_v);
+            acc_sq[v] = s.add_f64s(acc_sq[v], s.mul_f64s(w[v], w[v]));
+            acc_max[v] = s.select_f64s(s.greater_than_f64s(w[v], acc_max[v]), w[v], acc_max[v]);
+        }
+        let start = b * LANES;
+        if start + LANES <= n {
+            let (out, _) = S::as_mut_simd_f64s(&mut weights[start..start + LANES]);
+            out.copy_from_slice(&w[..g]);
+        } else {
+            let mut lanes = [0.0; LANES];
+            let (out, _) = S::as_mut_simd_f64s(&mut lanes);
+            out.copy_from_slice(&w[..g]);
+            weights[start..].copy_from_slice(&lanes[..n - start]);
+        }
+        // d = z - mean where the weight is positive, else 0 (so a zero weight adds 0).
+        let mut d = [[zero; LANES]; 6];
+        for (j, dj) in d.iter_mut().enumerate() {
+            let zj = load_block(s, cols[j], b);
+            for v in 0..g {
+                dj[v] = s.select_f64s(positive[v], s.sub_f64s(zj[v], mean_v[j]), zero);
+            }
+        }
+        for v in 0..g {
+            // The 21 products of the lower triangle, written out so that every accumulator
+            // has a constant place.
+            macro_rules! column {
+                ($j:literal: $($i:literal)*) => {{
+                    let wd = s.mul_f64s(w[v], d[$j][v]);
+                    $(acc_cov[$j][$i][v] = s.add_f64s(acc_cov[$j][$i][v], s.mul_f64s(wd, d[$i][v]));)*
+                }};
+            }
+            column!(0: 0 1 2 3 4 5);
+            column!(1: 1 2 3 4 5);
+            column!(2: 2 3 4 5);
+            column!(3: 3 4 5);
+            column!(4: 4 5);
+            column!(5: 5);
+        }
+    }
+    let sum_sq = reduce_block(s, &acc_sq);
+    let max_weight = {
+        let mut lanes = [0.0; LANES];
+        let (v, _) = S::as_mut_simd_f64s(&mut lanes);
+        v.copy_from_slice(&acc_max[..g]);
+        lanes.iter().fold(0.0f64, |m, &x| m.max(x))
+    };
+    let mut lower = [[0.0; 6]; 6];
+    for j in 0..6 {
+        for i in j..6 {
+            lower[j][i] = reduce_block(s, &acc_cov[j][i]);
+        }
+    }
+    let cov = Matrix6::from_fn(|i, j| if i >= j { lower[j][i] } else { lower[i][j] });
     RefitSums {
         sum,
-        mean,
+        mean: Vector6::from(mean),
         cov,
         sum_sq,
         max_weight,
