@@ -3,7 +3,10 @@
 //! alone), `phase/normals` (6000 ziggurat normals, words included), `phase/draw_exact`
 //! (normals and the map `z = mu + L u`), `phase/refit` (normalisation (11) and refit
 //! (12)-(15) of the update's own log-weights) and `phase/update_exact` (the whole update).
-//! The likelihoods are the update less the draw and the refit.
+//! `phase/draw_exact` and `phase/refit` time the public per-particle functions
+//! (`sampling::draw_exact`, `refit::normalise_and_refit`), which the estimator's own loops over
+//! its structure of arrays replaced; the estimator's phases are read from a profile of
+//! `phase/update_exact` (`docs/performance.md`).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;

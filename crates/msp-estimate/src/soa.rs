@@ -2,11 +2,12 @@
 //!
 //! The particles of one update live in one buffer of `6 N` values, coordinate by coordinate
 //! (`A1` of every particle, then `A2`, ...), so that a loop over particles reads each
-//! coordinate contiguously and the compiler turns it into vector instructions. Every loop here
-//! computes, per particle, exactly the floating-point operations of the per-particle code it
-//! replaces ([`crate::sampling::affine_lower`], [`crate::particle::WallFrame`], the position
-//! and force models, [`crate::refit::normalise_and_refit`]) in the same order, and sums over
-//! particles in particle order, so the results are bit-identical to that code (tested in
+//! coordinate contiguously in whole vectors ([`Dispatch`]). Every loop here computes, per
+//! particle, exactly the floating-point operations of the per-particle code it replaces
+//! ([`crate::sampling::affine_lower`], [`crate::particle::WallFrame`], the position and force
+//! models, [`crate::weights::weight_exp`], [`crate::refit::normalise_and_refit`]) in the same
+//! order, and sums over particles in [`crate::refit::LANES`] fixed partial sums as that code
+//! does, so the results are bit-identical to it on every instruction set (tested in
 //! `estimator.rs`).
 
 use msp_types::{FeatureVector, Wall};
