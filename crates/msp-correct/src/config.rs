@@ -150,6 +150,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_credibility_of_one_is_the_largest_allowed() {
+        let at = |p: f64| {
+            CorrectorConfig {
+                reference_credibility: p,
+                ..CorrectorConfig::default()
+            }
+            .validate()
+        };
+        assert!(at(1.0).is_ok());
+        assert!(at(1.0 + f64::EPSILON).is_err());
+        assert!(at(0.0).is_err() && at(1e-9).is_ok());
+    }
+
+    #[test]
     fn an_invalid_config_is_refused_as_it_is_read_naming_the_field() {
         let mut json = serde_json::to_value(CorrectorConfig::default()).unwrap();
         json["reference_credibility"] = serde_json::json!(1.5);

@@ -668,3 +668,14 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_corrector_reports_the_config_it_was_built_with() {
+    let config = CorrectorConfig {
+        enable_itc: false,
+        zeta_m: 3e-4,
+        ..CorrectorConfig::default()
+    };
+    assert_ne!(config, CorrectorConfig::default());
+    assert_eq!(Corrector::new(config).unwrap().config(), &config);
+}
