@@ -116,6 +116,7 @@ mod tests {
     fn reference_is_the_credibility_weighted_mean() {
         let mut h = History::new();
         h.push(0.10, 1.0).unwrap();
+        assert!(!h.is_empty() && h.len() == 1);
         h.push(0.13, 0.5).unwrap();
         h.push(0.12, 0.9).unwrap();
         // (0.10 * 1 + 0.13 * 0.5 + 0.12 * 0.9) / (1 + 0.5 + 0.9) = 0.273 / 2.4 = 0.11375

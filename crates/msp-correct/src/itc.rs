@@ -290,6 +290,19 @@ mod tests {
     }
 
     #[test]
+    fn rule1_holds_nothing_when_the_target_did_not_move() {
+        // The distance grew only because the end moved back (71 -> 69 mm at speed), the
+        // target stayed at 80 mm: gamma = +1 mm, but there is no deeper target to hold back.
+        let (d, t) = rule1(
+            &r1(0.080, Some(0.080), 0.069, Some(0.070), 0.005, None),
+            &cfg(),
+        );
+        assert!(t.advancing && t.gamma.unwrap() > 0.0);
+        assert!(!t.held, "{t:?}");
+        assert_eq!(d, 0.080);
+    }
+
+    #[test]
     fn rule1_accepts_a_nearer_target_or_a_resting_end() {
         // Shallower target with an advancing end: gamma = -3 mm, accepted.
         let (d, t) = rule1(
@@ -600,6 +613,23 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn rule2_previous_anchor_is_kept_when_the_mac_target_is_level_with_it() {
+        // The MAC target exactly as far from the wall as the previous one: the previous
+        // anchor (the tie goes to it, on either wall).
+        let previous = Vector2::new(0.080, 0.001);
+        for wall in [Wall::Ab, Wall::Cb] {
+            let (_, t) = rule2(
+                Vector2::new(0.082, 0.001),
+                Some(previous),
+                wall,
+                [DELTA, DELTA],
+                &previous_cfg(),
+            );
+            assert!(!t.anchor_is_corrected, "{wall:?}: {t:?}");
         }
     }
 
