@@ -141,6 +141,12 @@ mod tests {
     use proptest::prelude::*;
 
     #[test]
+    fn the_accessors_return_the_parameters() {
+        let m = Membership::new("m", 0.02, 0.08).unwrap();
+        assert_eq!((m.nu_1(), m.nu_2()), (0.02, 0.08));
+    }
+
+    #[test]
     fn trapezoids_by_hand() {
         let m = Membership::new("m", 0.02, 0.08).unwrap();
         // Plateau, ramps, tails; the sign of the error does not matter.
