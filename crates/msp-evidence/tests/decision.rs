@@ -523,3 +523,33 @@ fn decisions_have_the_wire_form_of_msp_types() {
     }
     assert!(serde_json::from_str::<Decision>(r#""finish""#).is_err());
 }
+
+#[test]
+fn a_force_reading_measures_its_angle_against_an_axis_of_any_length() {
+    use msp_evidence::decision::ForceReading;
+    // The environment pushing the tool straight back along an axis of length 2: angle 0.
+    let r = ForceReading::from_vectors(&[-3.0, 0.0], &[2.0, 0.0]).unwrap();
+    assert!((r.magnitude_n - 3.0).abs() < 1e-12 && r.angle_rad.abs() < 1e-12);
+    // 45 degrees off it, the axis of length 0.5.
+    let r = ForceReading::from_vectors(&[-1.0, 1.0], &[0.5, 0.0]).unwrap();
+    assert!(
+        (r.angle_rad - core::f64::consts::FRAC_PI_4).abs() < 1e-12,
+        "{r:?}"
+    );
+    // No force: pi/2 by definition, never NaN.
+    let r = ForceReading::from_vectors(&[0.0, 0.0], &[1.0, 0.0]).unwrap();
+    assert_eq!(r.angle_rad, core::f64::consts::FRAC_PI_2);
+}
+
+#[test]
+fn a_decider_reports_its_config_and_decisions_print_their_names() {
+    use msp_evidence::decision::{Decider, DecisionConfig};
+    let config = DecisionConfig {
+        max_conflict: 0.25,
+        ..DecisionConfig::default()
+    };
+    assert_ne!(config, DecisionConfig::default());
+    assert_eq!(Decider::new(config.clone()).unwrap().config(), &config);
+    assert_eq!(msp_evidence::Decision::Finish.to_string(), "Finish");
+    assert_eq!(msp_evidence::Decision::Unfinish.to_string(), "Unfinish");
+}
