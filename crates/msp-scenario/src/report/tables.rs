@@ -267,20 +267,30 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
          time above F_max (max, ms) | diverged | failed to run |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    for fault in crate::spec::Fault::ALL {
+    // One row per fault and inner-loop inertia: the model's rows are a variant, not more
+    // runs of the default.
+    let inertias = [crate::spec::Inertia::Paper, crate::spec::Inertia::Model];
+    for (fault, inertia) in crate::spec::Fault::ALL
+        .into_iter()
+        .flat_map(|f| inertias.map(|i| (f, i)))
+    {
         let g: Vec<&RunResult> = with
             .iter()
             .copied()
-            .filter(|r| r.spec.fault == fault)
+            .filter(|r| r.spec.fault == fault && r.spec.inertia == inertia)
             .collect();
         if g.is_empty() {
             continue;
         }
+        let label = match inertia {
+            crate::spec::Inertia::Paper => format!("`{}`", fault.label()),
+            crate::spec::Inertia::Model => format!("`{}`, the arm model's M(q)", fault.label()),
+        };
         let count = |p: &dyn Fn(&RunResult) -> bool| g.iter().filter(|r| p(r)).count();
         let _ = writeln!(
             md,
-            "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            fault.label(),
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            label,
             g.len(),
             count(&|r| r.time_to_finish_s.is_some()),
             pct(count(&|r| r.success), g.len()),
