@@ -126,36 +126,44 @@ impl Manifest {
     }
 
     /// Why a folder with manifest `self` is not a part of the batch `other` (another config
-    /// or selection, another shard, another version or build), or `None` when it is.
+    /// or selection, another shard, another version or build), or `None` when it is
+    /// (`--resume` refuses by it).
     pub fn mismatch(&self, other: &Manifest) -> Option<String> {
+        self.foreign(other).or_else(|| {
+            (self.shard != other.shard).then(|| {
+                format!(
+                    "shard {} of {}, but the reference is shard {}",
+                    self.shard, self.shards, other.shard
+                )
+            })
+        })
+    }
+
+    /// Why `self` is not a shard of the same selection as `other`, whatever its index:
+    /// another config or selection, shard count or total, version or build (`merge` refuses
+    /// by it).
+    pub fn foreign(&self, other: &Manifest) -> Option<String> {
         if self.fingerprint != other.fingerprint {
             return Some(format!(
-                "another config or selection: fingerprint {}, but this batch's is {}",
+                "another config or selection: fingerprint {}, but the reference's is {}",
                 self.fingerprint, other.fingerprint
             ));
         }
-        if (self.shard, self.shards, self.total_runs)
-            != (other.shard, other.shards, other.total_runs)
-        {
+        if (self.shards, self.total_runs) != (other.shards, other.total_runs) {
             return Some(format!(
-                "shard {} of {} over {} runs, but this batch is shard {} of {} over {}",
-                self.shard,
-                self.shards,
-                self.total_runs,
-                other.shard,
-                other.shards,
-                other.total_runs
+                "shard {} of {} over {} runs, but the reference is one of {} over {}",
+                self.shard, self.shards, self.total_runs, other.shards, other.total_runs
             ));
         }
         if self.version != other.version {
             return Some(format!(
-                "written by msp-scenario {}, this is {}",
+                "written by msp-scenario {}, the reference by {}",
                 self.version, other.version
             ));
         }
         if self.build != other.build {
             return Some(format!(
-                "run by the build `{}`, this is `{}`",
+                "run by the build `{}`, the reference by `{}`",
                 self.build, other.build
             ));
         }
@@ -345,45 +353,10 @@ pub fn merge_shards(shards: Vec<Shard>) -> Result<(Manifest, Vec<RunResult>)> {
     let mut partial = false;
     for s in &shards {
         let m = &s.manifest;
-        if m.fingerprint != reference.fingerprint {
+        if let Some(why) = m.foreign(&reference) {
             return Err(refuse(
                 &s.source,
-                format!(
-                    "a shard of another config or selection: fingerprint {}, but {} has {}",
-                    m.fingerprint, first_source, reference.fingerprint
-                ),
-            ));
-        }
-        if (m.shards, m.total_runs) != (reference.shards, reference.total_runs) {
-            return Err(refuse(
-                &s.source,
-                format!(
-                    "shard {} of {} over {} runs, but {} is one of {} over {}",
-                    m.shard,
-                    m.shards,
-                    m.total_runs,
-                    first_source,
-                    reference.shards,
-                    reference.total_runs
-                ),
-            ));
-        }
-        if m.version != reference.version {
-            return Err(refuse(
-                &s.source,
-                format!(
-                    "written by msp-scenario {}, but {} by {}",
-                    m.version, first_source, reference.version
-                ),
-            ));
-        }
-        if m.build != reference.build {
-            return Err(refuse(
-                &s.source,
-                format!(
-                    "run by the build `{}`, but {} by `{}`",
-                    m.build, first_source, reference.build
-                ),
+                format!("{why} (the reference: {first_source})"),
             ));
         }
         if let Some(other) = seen.insert(m.shard, &s.source) {
