@@ -15,6 +15,7 @@ pub use msp_correct as correct;
 pub use msp_estimate as estimate;
 pub use msp_evidence as evidence;
 pub use msp_plant as plant;
+pub use msp_rtde as rtde;
 pub use msp_scenario as scenario;
 pub use msp_types as types;
 pub use msp_ur3 as ur3;

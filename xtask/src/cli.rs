@@ -80,9 +80,9 @@ pub const FUZZ_USAGE: &str = "\
 usage: cargo xtask fuzz [SECONDS]
 
   every cargo-fuzz target of fuzz/ (the scenario TOML, runs.jsonl, manifest.json, the combine
-  example's lines) for SECONDS each (default 60), from fuzz/seeds/; a crash stops with the
-  input in fuzz/artifacts/. Needs cargo-fuzz (`cargo install cargo-fuzz`); the stable
-  toolchain runs it with RUSTC_BOOTSTRAP=1, which this task sets.
+  example's lines, RTDE byte streams) for SECONDS each (default 60), from fuzz/seeds/; a crash
+  stops with the input in fuzz/artifacts/. Needs cargo-fuzz (`cargo install cargo-fuzz`); the
+  stable toolchain runs it with RUSTC_BOOTSTRAP=1, which this task sets.
 ";
 
 /// `cargo xtask merge --help`.
