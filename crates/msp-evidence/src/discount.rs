@@ -54,6 +54,9 @@ mod tests {
             assert!((d.mass(frame.full()) - 0.1).abs() < 1e-16);
             assert_eq!(m.discount(1.0).unwrap(), m);
             assert!(m.discount(0.0).unwrap().is_vacuous());
+            // A full discount keeps no focal set of zero mass: the frame alone.
+            let gone = m.discount(0.0).unwrap();
+            assert_eq!(gone.focal_sets().collect::<Vec<_>>(), [(frame.full(), 1.0)]);
             assert_eq!(
                 m.discount(1.5),
                 Err(EvidenceError::OutOfRange {

@@ -152,6 +152,16 @@ mod tests {
         assert!(!a.is_subset_of(b));
         assert!((a & b).is_subset_of(a));
         assert_eq!(a.elements().collect::<Vec<_>>(), vec![0, 2]);
+        // Membership: in, out, and beyond the 64 elements a set can hold.
+        assert!(a.contains(0) && a.contains(2));
+        assert!(!a.contains(1) && !a.contains(3) && !a.contains(64));
+        // The elements' iterator knows its exact length at every step.
+        let mut it = FocalSet::from_elements([1, 5, 63]).unwrap().elements();
+        assert_eq!((it.len(), it.size_hint()), (3, (3, Some(3))));
+        it.next();
+        assert_eq!((it.len(), it.size_hint()), (2, (2, Some(2))));
+        it.by_ref().for_each(drop);
+        assert_eq!((it.len(), it.size_hint()), (0, (0, Some(0))));
         assert_eq!(format!("{a:?}"), "{0, 2}");
         assert!(FocalSet::EMPTY.is_empty());
         assert!(FocalSet::singleton(64).is_err());

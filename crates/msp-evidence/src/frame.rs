@@ -165,6 +165,11 @@ mod tests {
         assert!(Frame::new(65).is_err());
         assert_eq!(Frame::new(64).unwrap().full().bits(), u64::MAX);
         assert_eq!(Frame::new(3).unwrap().full().bits(), 0b111);
+        // A frame's singletons: every index below its size, and none at or beyond it.
+        let f = Frame::new(3).unwrap();
+        assert_eq!(f.singleton(0).unwrap().bits(), 0b001);
+        assert_eq!(f.singleton(2).unwrap().bits(), 0b100);
+        assert!(f.singleton(3).is_err() && f.singleton(64).is_err());
         assert_eq!(Frame::BINARY, Frame::new(2).unwrap());
         let f = Frame::new(3).unwrap();
         assert!(f.singleton(3).is_err());
