@@ -601,10 +601,10 @@ mod tests {
 
     #[test]
     fn the_inertia_of_a_run_chooses_the_inner_loops_m_bar() {
-        let paper = RunSpec::default();
-        assert_eq!(paper.inertia, Inertia::Paper);
-        let model = RunSpec {
-            inertia: Inertia::Model,
+        let model = RunSpec::default();
+        assert_eq!(model.inertia, Inertia::Model);
+        let paper = RunSpec {
+            inertia: Inertia::Paper,
             ..RunSpec::default()
         };
         for (spec, expected) in [

@@ -131,6 +131,19 @@ pub fn safety_limits<const N: usize>(spec: &RunSpec) -> SafetyLimits<N, 2> {
     }
 }
 
+/// The planar arm's lateral damping `B_d` of (61) as a multiple of the axial one (every
+/// setting but the printed 5.1.1 impedance; the UR3 keeps the experiment's on both axes).
+///
+/// Seated at the apex, the tool is held laterally by both walls: about `2 k` against the
+/// axial `k`. With the experiment's `B_d = 101` on both axes, that lateral loop, read at the
+/// F/T sensor's 1 kHz with 1 ms of latency, sits near the edge of its stable region (spectral
+/// radius 0.98 at `2 k` with the reading two periods late, `msp_control::ForceLoop`) and, with
+/// friction flipping in the wedge, rings at 140-190 Hz with a seat-force ripple of 0.6-0.9 N
+/// that keeps a noisy reading from ever holding in the band. Twice the damping laterally
+/// (critical stiffness 1.0e5 N/m at two periods of delay, against 4.7e4) damps it; the axial
+/// damping, which sets the impact force of the approach, is the experiment's.
+pub const PLANAR_LATERAL_DAMPING_FACTOR: f64 = 2.0;
+
 /// The planar arm's joint-space hold stiffness after a safe stop, N m/rad.
 pub const PLANAR_HOLD_STIFFNESS_N_M_RAD: f64 = 10.0;
 /// The planar arm's joint-space hold damping after a safe stop, N m s/rad.
@@ -253,6 +266,10 @@ impl ControlSetting {
         }
         if let Some(l) = spec.lambda {
             s.lambda = l;
+        }
+        if s.servo.is_none() && spec.setting != Setting::Paper {
+            // The planar arm's lateral axis, damped for the seat's two walls.
+            s.impedance.b_d[1] = PLANAR_LATERAL_DAMPING_FACTOR * s.impedance.b_d[0];
         }
         s.plant_step_s /= f64::from(spec.plant_step_divisor.max(1));
         s
@@ -389,6 +406,36 @@ mod tests {
             contact_stiffness_n_m: k,
             ..RunSpec::default()
         }
+    }
+
+    #[test]
+    fn the_planar_arm_s_lateral_axis_is_damped_for_the_seat_s_two_walls() {
+        use msp_control::ForceLoop;
+        let planar = row(Setting::Scaled, None, None);
+        let s = ControlSetting::of_run(&planar);
+        let b = s.impedance.b_d;
+        assert_eq!(b[1], PLANAR_LATERAL_DAMPING_FACTOR * b[0]);
+        // The walls' lateral 2 k with the reading two periods late: the experiment's damping
+        // leaves the loop at the edge of its stable region, twice it well inside.
+        let lateral = |b_d: f64| {
+            let i = &s.impedance;
+            ForceLoop::new(i.m_d[1], b_d, i.k_d[1], s.force_loop_period_s(), 2)
+                .unwrap()
+                .spectral_radius(2.0 * s.contact_stiffness_n_m)
+                .unwrap()
+        };
+        assert!(lateral(b[0]) > 0.97, "{}", lateral(b[0]));
+        assert!(lateral(b[1]) < 0.9, "{}", lateral(b[1]));
+        // The UR3 and the printed 5.1.1 impedance keep theirs on both axes.
+        let ur3 = RunSpec {
+            robot: RobotKind::Ur3e,
+            ..planar.clone()
+        };
+        let u = ControlSetting::of_run(&ur3).impedance.b_d;
+        assert_eq!(u[0], u[1]);
+        let paper = row(Setting::Paper, None, None);
+        let p = ControlSetting::of_run(&paper).impedance.b_d;
+        assert_eq!(p[0], p[1]);
     }
 
     #[test]

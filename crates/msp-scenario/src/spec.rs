@@ -121,15 +121,15 @@ impl Method {
                 ..defaults
             },
             Method::MspRigid => Tuned {
-                approach_speed_mm_s: 45.0,
+                approach_speed_mm_s: 30.0,
                 ..defaults
             },
             Method::VariableImpedance => Tuned {
-                vi_rate_per_s: 1.0,
+                vi_rate_per_s: 100.0,
                 ..defaults
             },
             Method::Spiral => Tuned {
-                spiral_pitch_mm: 2.0,
+                spiral_pitch_mm: 0.5,
                 ..defaults
             },
         }
@@ -375,21 +375,25 @@ pub enum Uncertainty {
 
 /// Where the planar arm's inner loop takes its nominal inertia `M-bar` from (66).
 ///
-/// The practice of a torque-controlled arm is the model; the matrix keeps (69) as its
-/// default until the strategy is re-tuned on the model's loop (`docs/equations.md`, (69)):
-/// the model removes every inner-loop runaway and divergence but, at today's tuning, passes
-/// more F/T noise into the contact force and loses 25 of 1339 runs.
+/// The practice of a torque-controlled arm is the model, and it is the default; (69) as
+/// printed runs beside it as measured rows (`docs/equations.md`, (69)): its constant leaves
+/// the sliding mode's gains anywhere from 0.7 to 200 over the planar arm's postures, which
+/// flings the joints at the start of a workpiece-2 run and lets a sensor bias make the loop
+/// run away.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
 )]
 #[serde(rename_all = "snake_case")]
 pub enum Inertia {
-    /// The constant `M-bar` of (69) as printed (the default).
-    #[default]
+    /// The constant `M-bar` of (69) as printed (a measured row beside the default: on the
+    /// planar arm its task gains reach 11 and its null-space gains 200, so the start of a
+    /// workpiece-2 run flings the joints at up to 285 rad/s, and a sensor bias can make the
+    /// loop run away; `docs/equations.md` under (69)).
     Paper,
     /// The controller's model of the arm, `M(q)` at each step, with its masses 10 % heavier
     /// and its link inertias 10 % lighter than the plant's
-    /// (`msp_control::NominalInertia::Model`).
+    /// (`msp_control::NominalInertia::Model`): the default, as on a torque-controlled arm.
+    #[default]
     Model,
 }
 
@@ -471,9 +475,9 @@ pub struct RunSpec {
     /// A sensor fault injected into the controller's frames ([`Fault`]; none by default).
     #[serde(default, skip_serializing_if = "is_no_fault")]
     pub fault: Fault,
-    /// The planar arm's nominal inertia in its inner loop ([`Inertia`]; (69) by default; the
-    /// UR3 runs its own servo).
-    #[serde(default, skip_serializing_if = "is_paper_inertia")]
+    /// The planar arm's nominal inertia in its inner loop ([`Inertia`]; the arm model's
+    /// `M(q)` by default; the UR3 runs its own servo).
+    #[serde(default, skip_serializing_if = "is_model_inertia")]
     pub inertia: Inertia,
     /// Memory adjustment (16)-(35) on.
     pub mac: bool,
@@ -653,8 +657,8 @@ fn one() -> u32 {
     1
 }
 
-fn is_paper_inertia(i: &Inertia) -> bool {
-    *i == Inertia::Paper
+fn is_model_inertia(i: &Inertia) -> bool {
+    *i == Inertia::Model
 }
 
 fn is_no_fault(f: &Fault) -> bool {
@@ -706,7 +710,7 @@ impl Default for RunSpec {
             placement: Placement::Target,
             uncertainty: Uncertainty::Rigid,
             observe_motion: true,
-            inertia: Inertia::Paper,
+            inertia: Inertia::Model,
             fault: Fault::None,
             mac: true,
             itc: true,

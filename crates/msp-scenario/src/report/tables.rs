@@ -264,12 +264,13 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
         "## Sensor faults (the controller's frames corrupted before the safety layer)\n\n\
          | fault | runs | Finish | success | safe stops | rejected frames | false Finish | \
          largest torque sent (N m) | largest commanded force (N) | peak contact force (max, N) | \
-         time above F_max (max, ms) | diverged | failed to run |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+         time above F_max (max, ms) | fastest joint (max, rad/s) | fastest end (max, m/s) | \
+         diverged | failed to run |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     // One row per fault and inner-loop inertia: the model's rows are a variant, not more
     // runs of the default.
-    let inertias = [crate::spec::Inertia::Paper, crate::spec::Inertia::Model];
+    let inertias = [crate::spec::Inertia::Model, crate::spec::Inertia::Paper];
     for (fault, inertia) in crate::spec::Fault::ALL
         .into_iter()
         .flat_map(|f| inertias.map(|i| (f, i)))
@@ -283,13 +284,13 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
             continue;
         }
         let label = match inertia {
-            crate::spec::Inertia::Paper => format!("`{}`", fault.label()),
-            crate::spec::Inertia::Model => format!("`{}`, the arm model's M(q)", fault.label()),
+            crate::spec::Inertia::Model => format!("`{}`", fault.label()),
+            crate::spec::Inertia::Paper => format!("`{}`, (69) as printed", fault.label()),
         };
         let count = |p: &dyn Fn(&RunResult) -> bool| g.iter().filter(|r| p(r)).count();
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             label,
             g.len(),
             count(&|r| r.time_to_finish_s.is_some()),
@@ -301,6 +302,8 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
             fmt(max(g.iter().map(|r| r.peak_commanded_force_n)), 2),
             fmt(max(g.iter().map(|r| r.peak_force_n)), 2),
             fmt(max(g.iter().map(|r| 1e3 * r.time_above_f_max_s)), 1),
+            fmt(max(g.iter().map(|r| r.peak_joint_speed_rad_s)), 1),
+            fmt(max(g.iter().map(|r| r.peak_end_speed_m_s)), 2),
             count(&|r| matches!(r.status, RunStatus::Diverged(_))),
             count(&|r| matches!(r.status, RunStatus::Failed(_))),
         );
