@@ -110,11 +110,12 @@ fn props(cases: Option<u64>) -> Result<(), String> {
 }
 
 /// The cargo-fuzz targets of `fuzz/` (its Cargo.toml's `[[bin]]`s).
-const FUZZ_TARGETS: [&str; 4] = [
+const FUZZ_TARGETS: [&str; 5] = [
     "scenario_toml",
     "runs_jsonl",
     "manifest_json",
     "combine_line",
+    "rtde_packages",
 ];
 
 fn fuzz(seconds: Option<u64>) -> Result<(), String> {
