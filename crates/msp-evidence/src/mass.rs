@@ -461,6 +461,10 @@ mod tests {
         assert_eq!(m.core(), set(7));
         assert!(!m.is_bayesian());
         assert!(MassFunction::vacuous(f).is_vacuous());
+        // Mass on anything but the frame is not vacuous, even with most of it on the frame.
+        assert!(!m.is_vacuous());
+        assert!(!MassFunction::bayesian(f, &[0.25; 4]).unwrap().is_vacuous());
+        assert!(MassFunction::vacuous(f).discount(0.5).unwrap().is_vacuous());
         assert!(MassFunction::bayesian(f, &[0.25; 4]).unwrap().is_bayesian());
         assert!(MassFunction::bayesian(f, &[0.5; 2]).is_err());
     }
