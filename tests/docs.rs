@@ -80,7 +80,12 @@ fn every_code_path_the_docs_name_exists() {
     let words = words();
     let mut missing = Vec::new();
     let mut checked = 0;
-    for doc in ["docs/equations.md", "docs/architecture.md", "README.md"] {
+    for doc in [
+        "docs/equations.md",
+        "docs/architecture.md",
+        "docs/ur3-link.md",
+        "README.md",
+    ] {
         let text = fs::read_to_string(root().join(doc)).unwrap();
         for path in paths(&text) {
             let segments: Vec<&str> = path.split("::").collect();

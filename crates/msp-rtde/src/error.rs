@@ -113,6 +113,14 @@ pub enum RtdeError {
     /// started, ...).
     #[error("{0}")]
     State(&'static str),
+    /// The dashboard server did not do a command.
+    #[error("dashboard: `{command}` answered `{reply}`")]
+    Dashboard {
+        /// The command line sent.
+        command: String,
+        /// The reply line.
+        reply: String,
+    },
     /// The connection failed or closed.
     #[error("RTDE connection: {0}")]
     Io(#[from] std::io::Error),

@@ -10,6 +10,8 @@
 //! | [`fields`] | the field names of UR's guide and their types, registers included |
 //! | [`recipe`] | [`Recipe`]: one setup's fields and types, and the codec of its data packages |
 //! | [`client`] | [`Client`]: a blocking client (version 2 with a fallback to 1, setup, start, pause, data both ways, text messages) |
+//! | [`servo`] | [`ServoScript`]: the project's URScript control script that servos to joint targets written into input registers and stops the arm when the client's watchdog stops counting; its register protocol, the inputs of each cycle, the script's state, and sending it to port 30002 |
+//! | [`dashboard`] | [`Dashboard`]: the dashboard server on port 29999 (power, brakes, load, play, stop, the robot's and the safety system's state), each reply checked |
 //!
 //! The crate needs std and thiserror only: a user talking to a UR takes it alone.
 //!
@@ -49,18 +51,22 @@
 //! ```
 
 pub mod client;
+pub mod dashboard;
 pub mod error;
 pub mod fields;
 pub mod package;
 pub mod recipe;
+pub mod servo;
 pub mod types;
 
 pub use client::Client;
+pub use dashboard::Dashboard;
 pub use error::{Result, RtdeError};
 pub use package::{
     ControllerVersion, Level, Package, TextMessage, decode_from_client, decode_from_controller,
 };
 pub use recipe::Recipe;
+pub use servo::{ScriptInputs, ScriptState, ServoCommand, ServoScript};
 pub use types::{FieldType, Value};
 
 /// The README's example, run as a doctest.
