@@ -39,21 +39,7 @@ impl Client<TcpStream> {
     /// # Errors
     /// [`RtdeError::Io`] when the connection fails, and the errors of [`Client::over`].
     pub fn connect(addr: impl ToSocketAddrs, timeout: Duration) -> Result<Self> {
-        let mut last = None;
-        for a in addr.to_socket_addrs()? {
-            match TcpStream::connect_timeout(&a, timeout) {
-                Ok(s) => {
-                    s.set_nodelay(true)?;
-                    s.set_read_timeout(Some(timeout))?;
-                    s.set_write_timeout(Some(timeout))?;
-                    return Self::over(s);
-                }
-                Err(e) => last = Some(e),
-            }
-        }
-        Err(RtdeError::Io(last.unwrap_or_else(|| {
-            std::io::Error::new(std::io::ErrorKind::NotFound, "no address to connect to")
-        })))
+        Self::over(crate::net::connect(addr, timeout)?)
     }
 }
 

@@ -54,6 +54,7 @@ pub mod client;
 pub mod dashboard;
 pub mod error;
 pub mod fields;
+mod net;
 pub mod package;
 pub mod recipe;
 pub mod servo;

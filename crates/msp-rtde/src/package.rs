@@ -348,6 +348,16 @@ fn accepted(payload: &[u8], package: &'static str) -> Result<bool> {
     Ok(b != 0)
 }
 
+/// A data package's payload: the recipe's id, then its values (the same in both directions
+/// and versions).
+fn data(payload: &[u8]) -> Result<Package> {
+    let (id, rest) = take(payload, 1, "DATA_PACKAGE recipe id")?;
+    Ok(Package::Data {
+        recipe_id: id[0],
+        payload: rest.to_vec(),
+    })
+}
+
 fn text_message(payload: &[u8], version: u16) -> Result<TextMessage> {
     if version >= 2 {
         let (n, rest) = take(payload, 1, "TEXT_MESSAGE message length")?;
@@ -413,13 +423,7 @@ pub fn decode_from_controller(code: u8, payload: &[u8], version: u16) -> Result<
         }
         code::START => Package::StartAccepted(accepted(payload, "CONTROL_PACKAGE_START")?),
         code::PAUSE => Package::PauseAccepted(accepted(payload, "CONTROL_PACKAGE_PAUSE")?),
-        code::DATA_PACKAGE => {
-            let (id, rest) = take(payload, 1, "DATA_PACKAGE recipe id")?;
-            Package::Data {
-                recipe_id: id[0],
-                payload: rest.to_vec(),
-            }
-        }
+        code::DATA_PACKAGE => data(payload)?,
         _ => {
             return Err(RtdeError::UnexpectedPackage {
                 code,
@@ -482,13 +486,7 @@ pub fn decode_from_client(code: u8, payload: &[u8], version: u16) -> Result<Pack
         },
         code::START => empty("CONTROL_PACKAGE_START", Package::Start)?,
         code::PAUSE => empty("CONTROL_PACKAGE_PAUSE", Package::Pause)?,
-        code::DATA_PACKAGE => {
-            let (id, rest) = take(payload, 1, "DATA_PACKAGE recipe id")?;
-            Package::Data {
-                recipe_id: id[0],
-                payload: rest.to_vec(),
-            }
-        }
+        code::DATA_PACKAGE => data(payload)?,
         _ => {
             return Err(RtdeError::UnexpectedPackage {
                 code,

@@ -11,7 +11,7 @@
 //! | `output_int_register_1` | script | the last watchdog value it read (the client sees it alive) |
 
 use std::io::Write;
-use std::net::{TcpStream, ToSocketAddrs};
+use std::net::ToSocketAddrs;
 use std::time::Duration;
 
 use crate::error::{Result, RtdeError};
@@ -258,21 +258,10 @@ impl ScriptState {
 /// # Errors
 /// [`RtdeError::Io`] when the connection or the write fails.
 pub fn send_script(addr: impl ToSocketAddrs, script: &str, timeout: Duration) -> Result<()> {
-    let mut last = None;
-    for a in addr.to_socket_addrs()? {
-        match TcpStream::connect_timeout(&a, timeout) {
-            Ok(mut s) => {
-                s.set_write_timeout(Some(timeout))?;
-                s.write_all(script.as_bytes())?;
-                s.flush()?;
-                return Ok(());
-            }
-            Err(e) => last = Some(e),
-        }
-    }
-    Err(RtdeError::Io(last.unwrap_or_else(|| {
-        std::io::Error::new(std::io::ErrorKind::NotFound, "no address to connect to")
-    })))
+    let mut s = crate::net::connect(addr, timeout)?;
+    s.write_all(script.as_bytes())?;
+    s.flush()?;
+    Ok(())
 }
 
 #[cfg(test)]

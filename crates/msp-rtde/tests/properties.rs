@@ -74,16 +74,32 @@ fn client_package() -> impl Strategy<Value = Package> {
         proptest::collection::vec(name(), 1..8).prop_map(|names| Package::SetupInputs { names }),
         Just(Package::Start),
         Just(Package::Pause),
-        (any::<u8>(), proptest::collection::vec(any::<u8>(), 0..200))
-            .prop_map(|(recipe_id, payload)| Package::Data { recipe_id, payload }),
-        (text(), text(), level()).prop_map(|(message, source, level)| Package::TextMessage(
-            TextMessage {
-                message,
-                source,
-                level
-            }
-        )),
+        data(),
+        message(),
     ]
+}
+
+/// A data package of any recipe id and payload (sent both ways).
+fn data() -> impl Strategy<Value = Package> {
+    (any::<u8>(), proptest::collection::vec(any::<u8>(), 0..200))
+        .prop_map(|(recipe_id, payload)| Package::Data { recipe_id, payload })
+}
+
+/// A text message (sent both ways).
+fn message() -> impl Strategy<Value = Package> {
+    (text(), text(), level()).prop_map(|(message, source, level)| {
+        Package::TextMessage(TextMessage {
+            message,
+            source,
+            level,
+        })
+    })
+}
+
+/// A setup reply's recipe id and its comma-separated types.
+fn reply() -> impl Strategy<Value = (u8, String)> {
+    (any::<u8>(), proptest::collection::vec(field_type(), 1..8))
+        .prop_map(|(id, t)| (id, t.iter().map(|t| t.name()).collect::<Vec<_>>().join(",")))
 }
 
 /// Packages a controller sends.
@@ -96,29 +112,12 @@ fn controller_package() -> impl Strategy<Value = Package> {
             bugfix: v[2],
             build: v[3]
         })),
-        (any::<u8>(), proptest::collection::vec(field_type(), 1..8)).prop_map(|(recipe_id, t)| {
-            Package::SetupOutputsReply {
-                recipe_id,
-                types: t.iter().map(|t| t.name()).collect::<Vec<_>>().join(","),
-            }
-        }),
-        (any::<u8>(), proptest::collection::vec(field_type(), 1..8)).prop_map(|(recipe_id, t)| {
-            Package::SetupInputsReply {
-                recipe_id,
-                types: t.iter().map(|t| t.name()).collect::<Vec<_>>().join(","),
-            }
-        }),
+        reply().prop_map(|(recipe_id, types)| Package::SetupOutputsReply { recipe_id, types }),
+        reply().prop_map(|(recipe_id, types)| Package::SetupInputsReply { recipe_id, types }),
         any::<bool>().prop_map(Package::StartAccepted),
         any::<bool>().prop_map(Package::PauseAccepted),
-        (any::<u8>(), proptest::collection::vec(any::<u8>(), 0..200))
-            .prop_map(|(recipe_id, payload)| Package::Data { recipe_id, payload }),
-        (text(), text(), level()).prop_map(|(message, source, level)| Package::TextMessage(
-            TextMessage {
-                message,
-                source,
-                level
-            }
-        )),
+        data(),
+        message(),
     ]
 }
 
