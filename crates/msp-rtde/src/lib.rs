@@ -10,6 +10,7 @@
 //! | [`fields`] | the field names of UR's guide and their types, registers included |
 //! | [`recipe`] | [`Recipe`]: one setup's fields and types, and the codec of its data packages |
 //! | [`client`] | [`Client`]: a blocking client (version 2 with a fallback to 1, setup, start, pause, data both ways, text messages) |
+//! | [`server`] | [`Session`]: the controller's side of one connection, answering from a [`ControllerState`] (what a simulated UR controller serves) and publishing the output recipe when the caller says |
 //! | [`servo`] | [`ServoScript`]: the project's URScript control script that servos to joint targets written into input registers and stops the arm when the client's watchdog stops counting; its register protocol, the inputs of each cycle, the script's state, and sending it to port 30002 |
 //! | [`dashboard`] | [`Dashboard`]: the dashboard server on port 29999 (power, brakes, load, play, stop, the robot's and the safety system's state), each reply checked |
 //!
@@ -57,6 +58,7 @@ pub mod fields;
 mod net;
 pub mod package;
 pub mod recipe;
+pub mod server;
 pub mod servo;
 pub mod types;
 
@@ -67,6 +69,7 @@ pub use package::{
     ControllerVersion, Level, Package, TextMessage, decode_from_client, decode_from_controller,
 };
 pub use recipe::Recipe;
+pub use server::{ControllerState, Session};
 pub use servo::{ScriptInputs, ScriptState, ServoCommand, ServoScript};
 pub use types::{FieldType, Value};
 

@@ -1,18 +1,16 @@
-//! The client against a minimal controller on 127.0.0.1 that speaks the protocol through
-//! this crate's own decoder and field table: the handshake, the fallback to version 1,
-//! `NOT_FOUND` and `IN_USE`, data both ways, text messages on the way.
+//! The client against a controller on 127.0.0.1 served by this crate's own `Session` (the
+//! controller's side, answering from the field table and a state): the handshake, the
+//! fallback to version 1, `NOT_FOUND` and `IN_USE`, data both ways, text messages on the way.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::io::{Read, Write};
-use std::net::{TcpListener, TcpStream};
+use std::net::TcpListener;
 use std::sync::mpsc;
 use std::thread;
 use std::time::Duration;
 
-use msp_rtde::package::{HEADER_LEN, header};
 use msp_rtde::{
-    Client, ControllerVersion, Level, Package, Recipe, RtdeError, TextMessage, Value,
-    decode_from_client, fields,
+    Client, ControllerState, ControllerVersion, FieldType, Level, RtdeError, Session, TextMessage,
+    Value,
 };
 
 /// How the test controller behaves.
@@ -26,131 +24,76 @@ struct Behaviour {
     packages: u32,
 }
 
-fn read_package(s: &mut TcpStream) -> Option<(u8, Vec<u8>)> {
-    let mut h = [0u8; HEADER_LEN];
-    s.read_exact(&mut h).ok()?;
-    let (size, code) = header(&h).ok()??;
-    let mut payload = vec![0; size - HEADER_LEN];
-    s.read_exact(&mut payload).ok()?;
-    Some((code, payload))
+/// The test controller's state: a clock and a joint vector that count with each package,
+/// and the inputs it was sent.
+struct State {
+    b: Behaviour,
+    k: u32,
+    inputs: Vec<Value>,
 }
 
-fn write(s: &mut TcpStream, p: &Package, version: u16) {
-    let mut out = Vec::new();
-    p.encode(version, &mut out).unwrap();
-    s.write_all(&out).unwrap();
+impl ControllerState for State {
+    fn output(&self, name: &str, t: FieldType) -> Option<Value> {
+        Some(match (name, t) {
+            ("timestamp", FieldType::Double) => Value::Double(f64::from(self.k) * 0.002),
+            (_, FieldType::Vector6d) => Value::Vector6d([f64::from(self.k); 6]),
+            _ => Value::zero(t),
+        })
+    }
+
+    fn input(&mut self, _name: &str, value: Value) {
+        self.inputs.push(value);
+    }
+
+    fn input_in_use(&self, name: &str) -> bool {
+        self.b.register_0_in_use && name == "input_int_register_0"
+    }
+
+    fn accepts_protocol(&self, version: u16) -> bool {
+        (1..=self.b.max_version).contains(&version)
+    }
+
+    fn version(&self) -> ControllerVersion {
+        ControllerVersion {
+            major: 5,
+            minor: 11,
+            bugfix: 3,
+            build: 1234,
+        }
+    }
 }
 
-/// Serves one client; sends the input values it received back through `inputs`.
+/// Serves one client through msp-rtde's own `Session`; sends each data package's input
+/// values back through `inputs`.
 fn serve(listener: TcpListener, b: Behaviour, inputs: mpsc::Sender<Vec<Value>>) {
-    let (mut s, _) = listener.accept().unwrap();
-    let mut version = 1;
-    let mut outputs: Option<Recipe> = None;
-    let mut input_recipes: Vec<Recipe> = Vec::new();
-    while let Some((code, payload)) = read_package(&mut s) {
-        let Ok(p) = decode_from_client(code, &payload, version) else {
-            return;
-        };
-        match p {
-            Package::RequestProtocolVersion(v) => {
-                let ok = v <= b.max_version;
-                if ok {
-                    version = v;
-                }
-                write(&mut s, &Package::ProtocolVersionAccepted(ok), version);
+    let (s, _) = listener.accept().unwrap();
+    let mut session = Session::new(s);
+    let mut state = State {
+        b,
+        k: 0,
+        inputs: Vec::new(),
+    };
+    // The version first, then a log line: the client must set it aside while it waits for
+    // its next reply.
+    assert!(session.handle(&mut state).unwrap());
+    session
+        .send_message(TextMessage {
+            message: "hello".into(),
+            source: "test controller".into(),
+            level: Level::Info,
+        })
+        .unwrap();
+    let mut streamed = false;
+    while session.handle(&mut state).unwrap_or(false) {
+        if session.started() && !streamed {
+            streamed = true;
+            for k in 0..b.packages {
+                state.k = k;
+                session.publish(&state).unwrap();
             }
-            Package::GetControllerVersion => {
-                // A message first: the client must set it aside.
-                let m = TextMessage {
-                    message: "hello".into(),
-                    source: "test controller".into(),
-                    level: Level::Info,
-                };
-                write(&mut s, &Package::TextMessage(m), version);
-                let v = ControllerVersion {
-                    major: 5,
-                    minor: 11,
-                    bugfix: 3,
-                    build: 1234,
-                };
-                write(&mut s, &Package::ControllerVersion(v), version);
-            }
-            Package::SetupOutputs { names, .. } => {
-                let types: Vec<&str> = names
-                    .iter()
-                    .map(|n| fields::output_type(n).map_or("NOT_FOUND", |t| t.name()))
-                    .collect();
-                if let Some(t) = names
-                    .iter()
-                    .map(|n| fields::output_type(n))
-                    .collect::<Option<Vec<_>>>()
-                {
-                    outputs = Some(Recipe::new(1, names.clone(), t));
-                }
-                let reply = Package::SetupOutputsReply {
-                    recipe_id: 1,
-                    types: types.join(","),
-                };
-                write(&mut s, &reply, version);
-            }
-            Package::SetupInputs { names } => {
-                let types: Vec<&str> = names
-                    .iter()
-                    .map(|n| {
-                        if b.register_0_in_use && n == "input_int_register_0" {
-                            "IN_USE"
-                        } else {
-                            fields::input_type(n).map_or("NOT_FOUND", |t| t.name())
-                        }
-                    })
-                    .collect();
-                let ok = types.iter().all(|t| *t != "IN_USE" && *t != "NOT_FOUND");
-                let id = if ok { input_recipes.len() as u8 + 2 } else { 0 };
-                if ok {
-                    let t = names.iter().filter_map(|n| fields::input_type(n)).collect();
-                    input_recipes.push(Recipe::new(id, names.clone(), t));
-                }
-                let reply = Package::SetupInputsReply {
-                    recipe_id: id,
-                    types: types.join(","),
-                };
-                write(&mut s, &reply, version);
-            }
-            Package::Start => {
-                write(&mut s, &Package::StartAccepted(outputs.is_some()), version);
-                let Some(r) = &outputs else { continue };
-                for k in 0..b.packages {
-                    let values: Vec<Value> = r
-                        .types()
-                        .iter()
-                        .map(|t| match Value::zero(*t) {
-                            Value::Double(_) => Value::Double(f64::from(k) * 0.002),
-                            Value::Vector6d(_) => Value::Vector6d([f64::from(k); 6]),
-                            z => z,
-                        })
-                        .collect();
-                    let mut payload = Vec::new();
-                    r.encode(&values, &mut payload).unwrap();
-                    write(
-                        &mut s,
-                        &Package::Data {
-                            recipe_id: r.id(),
-                            payload,
-                        },
-                        version,
-                    );
-                }
-            }
-            Package::Pause => write(&mut s, &Package::PauseAccepted(true), version),
-            Package::Data { recipe_id, payload } => {
-                if let Some(r) = input_recipes.iter().find(|r| r.id() == recipe_id) {
-                    let mut values = Vec::new();
-                    r.decode_into(&payload, &mut values).unwrap();
-                    inputs.send(values).unwrap();
-                }
-            }
-            Package::TextMessage(_) => {}
-            _ => return,
+        }
+        if !state.inputs.is_empty() {
+            inputs.send(core::mem::take(&mut state.inputs)).unwrap();
         }
     }
 }

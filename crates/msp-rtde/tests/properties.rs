@@ -218,3 +218,56 @@ proptest! {
         prop_assert_eq!(split(&bytes[..usize::from(size) - 1]).unwrap(), None);
     }
 }
+
+/// A stream whose reads come from a byte string and whose writes are dropped.
+struct Replay(std::io::Cursor<Vec<u8>>);
+
+impl std::io::Read for Replay {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.0.read(buf)
+    }
+}
+
+impl std::io::Write for Replay {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// A controller that serves every field the table lists, as zeros.
+struct Zeros;
+
+impl msp_rtde::ControllerState for Zeros {
+    fn output(&self, _name: &str, t: FieldType) -> Option<Value> {
+        Some(Value::zero(t))
+    }
+    fn input(&mut self, _name: &str, _value: Value) {}
+}
+
+proptest! {
+    #[test]
+    fn prop_a_controller_session_never_panics_on_any_bytes(
+        bytes in proptest::collection::vec(any::<u8>(), 0..400),
+        session_start in proptest::collection::vec(client_package(), 0..6),
+    ) {
+        // A valid start (so the hostile bytes meet a session in every state), then noise.
+        let mut stream = Vec::new();
+        for p in &session_start {
+            let _ = p.encode(2, &mut stream);
+        }
+        stream.extend_from_slice(&bytes);
+        let mut session = msp_rtde::Session::new(Replay(std::io::Cursor::new(stream)));
+        let mut state = Zeros;
+        for _ in 0..64 {
+            match session.handle(&mut state) {
+                Ok(true) => {
+                    let _ = session.publish(&state);
+                }
+                Ok(false) | Err(_) => break,
+            }
+        }
+    }
+}
