@@ -492,6 +492,13 @@ mod tests {
         let total = ConjunctiveMass::from_store(f, Store::single(3, FocalSet::EMPTY));
         assert_eq!(total.normalise(), Err(EvidenceError::TotalConflict));
         assert!(total.yager().is_vacuous());
+        // The distance between two conjunctive results counts the empty set too, and is
+        // infinite across frames.
+        assert_eq!(c.max_abs_difference(&c), 0.0);
+        assert_eq!(c.max_abs_difference(&total), 0.25);
+        assert_eq!(total.max_abs_difference(&c), 0.25);
+        let other = ConjunctiveMass::from_store(Frame::new(4).unwrap(), Store::single(4, set(1)));
+        assert_eq!(c.max_abs_difference(&other), f64::INFINITY);
     }
 
     #[test]
