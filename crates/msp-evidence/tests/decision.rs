@@ -553,3 +553,30 @@ fn a_decider_reports_its_config_and_decisions_print_their_names() {
     assert_eq!(msp_evidence::Decision::Finish.to_string(), "Finish");
     assert_eq!(msp_evidence::Decision::Unfinish.to_string(), "Unfinish");
 }
+
+#[test]
+fn a_tie_of_finish_and_unfinish_is_no_finish_even_by_the_greatest_mass() {
+    // The paper's rule of the greatest mass (threshold 0) with the conflict bound off: one
+    // source sure of Finish, the other sure of Unfinish, fuse to F = U; a tie is not a
+    // greatest mass, so no Finish.
+    let d = Decider::new(DecisionConfig {
+        finish_threshold: 0.0,
+        max_conflict: 1.0,
+        ..DecisionConfig::default()
+    })
+    .unwrap();
+    let tie = d.decide(&AT_TARGET, axial(12.0)).unwrap();
+    assert_opposite_certainties(&tie);
+    // And a Finish mass one step above the tie decides Finish under the same rule.
+    let d_lean = Decider::new(DecisionConfig {
+        finish_threshold: 0.0,
+        max_conflict: 1.0,
+        force_reliability: 0.89,
+        ..DecisionConfig::default()
+    })
+    .unwrap();
+    assert_eq!(
+        d_lean.decide(&AT_TARGET, axial(12.0)).unwrap().decision,
+        Decision::Finish
+    );
+}
