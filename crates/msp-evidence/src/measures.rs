@@ -100,5 +100,8 @@ mod tests {
         assert!((p.probability(2) - third).abs() < 1e-15);
         assert_eq!(p.probability(7), 0.0);
         assert!((p.of_set(frame.full()) - 1.0).abs() < 1e-15);
+        // The slice holds one probability per element of the frame, in index order.
+        let all: Vec<f64> = (0..3).map(|x| p.probability(x)).collect();
+        assert_eq!(p.as_slice(), all.as_slice());
     }
 }

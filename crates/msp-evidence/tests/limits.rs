@@ -8,6 +8,7 @@ use msp_evidence::combine::{
 };
 use msp_evidence::frame::MAX_DENSE_SIZE;
 use msp_evidence::mass::MAX_FOCAL_SETS;
+use msp_evidence::rules::{MAX_COMBINATIONS, dubois_prade};
 use msp_evidence::{EvidenceError, FocalSet, Frame, MassFunction};
 
 /// `n` focal sets of equal mass: `{always} ∪ S` for the `n` subsets `S` of `bits` taken in
@@ -111,4 +112,22 @@ fn a_product_that_underflows_to_zero_is_no_focal_set() {
         1,
         "only the frame: {{1}} ∪ {{2}} had mass 0"
     );
+}
+
+#[test]
+fn exactly_max_combinations_are_fused_by_the_n_ary_rules_and_one_more_is_refused() {
+    // 2^11 x 2^11 = 2^22 combinations of focal sets.
+    let frame = Frame::new(14).unwrap();
+    let bits: Vec<usize> = (1..13).collect();
+    let half = 1 << 11;
+    assert_eq!(half * half, MAX_COMBINATIONS);
+    let a = spread(frame, 0, &bits, half);
+    let m = dubois_prade([&a, &a]).unwrap();
+    let total: f64 = m.focal_sets().map(|(_, w)| w).sum();
+    assert!((total - 1.0).abs() < 1e-9, "{total}");
+    let b = spread(frame, 0, &bits, half + 1);
+    assert!(matches!(
+        dubois_prade([&a, &b]),
+        Err(EvidenceError::OutOfRange { .. })
+    ));
 }
