@@ -492,6 +492,16 @@ mod tests {
         let total = ConjunctiveMass::from_store(f, Store::single(3, FocalSet::EMPTY));
         assert_eq!(total.normalise(), Err(EvidenceError::TotalConflict));
         assert!(total.yager().is_vacuous());
+        // Yager's rule onto a frame that already has mass: the conflict adds to it, and the
+        // frame stays one focal set.
+        let with_frame = ConjunctiveMass::from_store(
+            f,
+            Store::Sparse(vec![(set(0), 0.3), (set(1), 0.5), (set(7), 0.2)]),
+        );
+        let y = with_frame.yager();
+        assert!((y.mass(f.full()) - 0.5).abs() < 1e-15, "{y:?}");
+        assert!((y.mass(set(1)) - 0.5).abs() < 1e-15);
+        assert_eq!(y.focal_count(), 2);
         // The distance between two conjunctive results counts the empty set too, and is
         // infinite across frames.
         assert_eq!(c.max_abs_difference(&c), 0.0);
