@@ -131,3 +131,24 @@ fn exactly_max_combinations_are_fused_by_the_n_ary_rules_and_one_more_is_refused
         Err(EvidenceError::OutOfRange { .. })
     ));
 }
+
+#[test]
+fn the_disjunctive_transform_agrees_with_the_pairwise_rule() {
+    // The transform multiplies implicabilities (b12 = b1 b2); the pairwise rule gives each
+    // product to the union. Both paths of the same rule must agree.
+    let frame = Frame::new(6).unwrap();
+    let a = spread(frame, 0, &[1, 2, 3], 8);
+    let b = spread(frame, 4, &[5, 1], 4);
+    let t = disjunctive_with(&a, &b, Algorithm::Transform).unwrap();
+    let p = disjunctive_with(&a, &b, Algorithm::Pairwise).unwrap();
+    // Set by set, both ways (a NaN mass would slip past a largest-difference test).
+    for (x, y) in [(&t, &p), (&p, &t)] {
+        for (set, m) in x.focal_sets() {
+            assert!(
+                m.is_finite() && (m - y.mass(set)).abs() < 1e-12,
+                "{set:?}: {m}"
+            );
+        }
+    }
+    assert!(t.max_abs_difference(&disjunctive(&a, &b).unwrap()) < 1e-12);
+}
