@@ -152,3 +152,16 @@ fn the_disjunctive_transform_agrees_with_the_pairwise_rule() {
     }
     assert!(t.max_abs_difference(&disjunctive(&a, &b).unwrap()) < 1e-12);
 }
+
+#[test]
+fn a_dense_table_is_made_on_the_largest_dense_frame_and_not_beyond() {
+    let at = Frame::new(MAX_DENSE_SIZE).unwrap();
+    let table = MassFunction::vacuous(at).to_dense().unwrap();
+    assert_eq!(table.len(), 1 << MAX_DENSE_SIZE);
+    assert_eq!(table[(1 << MAX_DENSE_SIZE) - 1], 1.0);
+    let beyond = Frame::new(MAX_DENSE_SIZE + 1).unwrap();
+    assert!(matches!(
+        MassFunction::vacuous(beyond).to_dense(),
+        Err(EvidenceError::DenseLimit { .. })
+    ));
+}
