@@ -221,13 +221,7 @@ impl<S: Read + Write> Client<S> {
     /// # Errors
     /// [`RtdeError::Value`] for values that do not fit the recipe, and the stream errors.
     pub fn send_inputs(&mut self, recipe: &Recipe, values: &[Value]) -> Result<()> {
-        self.out.clear();
-        self.out
-            .extend_from_slice(&[0, 0, code::DATA_PACKAGE, recipe.id()]);
-        recipe.encode(values, &mut self.out)?;
-        let len = self.out.len();
-        let size = u16::try_from(len).map_err(|_| RtdeError::TooLarge { len })?;
-        self.out[..2].copy_from_slice(&size.to_be_bytes());
+        recipe.data_package(values, &mut self.out)?;
         self.stream.write_all(&self.out)?;
         Ok(())
     }

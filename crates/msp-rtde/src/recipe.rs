@@ -116,6 +116,22 @@ impl Recipe {
         Ok(())
     }
 
+    /// A whole data package of `values` (header, the recipe's id, the values) in `out`,
+    /// replacing what it held: what a client sends its inputs in and a controller its outputs,
+    /// in both protocol versions, without allocating once `out` has grown to it.
+    ///
+    /// # Errors
+    /// As [`Recipe::encode`], and [`RtdeError::TooLarge`] beyond 65535 bytes.
+    pub fn data_package(&self, values: &[Value], out: &mut Vec<u8>) -> Result<()> {
+        out.clear();
+        out.extend_from_slice(&[0, 0, crate::package::code::DATA_PACKAGE, self.id]);
+        self.encode(values, out)?;
+        let len = out.len();
+        let size = u16::try_from(len).map_err(|_| RtdeError::TooLarge { len })?;
+        out[..2].copy_from_slice(&size.to_be_bytes());
+        Ok(())
+    }
+
     /// The encoded `values` (in the recipe's order and types) appended to `out`.
     ///
     /// # Errors

@@ -107,6 +107,11 @@ impl<S: Read + Write> Session<S> {
         };
         self.payload.resize(size - HEADER_LEN, 0);
         self.stream.read_exact(&mut self.payload)?;
+        if c == code::DATA_PACKAGE {
+            // A client's inputs, every cycle: decoded in place, nothing allocated.
+            self.take_inputs(state)?;
+            return Ok(true);
+        }
         let reply = match decode_from_client(c, &self.payload, self.version)? {
             Package::RequestProtocolVersion(v) => {
                 let ok = state.accepts_protocol(v);
@@ -125,15 +130,6 @@ impl<S: Read + Write> Session<S> {
             Package::Pause => {
                 self.started = false;
                 Some(Package::PauseAccepted(true))
-            }
-            Package::Data { recipe_id, payload } => {
-                if let Some(r) = self.inputs.iter().find(|r| r.id() == recipe_id) {
-                    r.decode_into(&payload, &mut self.values)?;
-                    for (name, v) in r.names().iter().zip(&self.values) {
-                        state.input(name, *v);
-                    }
-                }
-                None
             }
             Package::TextMessage(_) => None,
             _ => {
@@ -166,14 +162,25 @@ impl<S: Read + Write> Session<S> {
                     .ok_or(RtdeError::State("an output field stopped being served"))?,
             );
         }
-        self.out.clear();
-        self.out
-            .extend_from_slice(&[0, 0, code::DATA_PACKAGE, r.id()]);
-        r.encode(&self.values, &mut self.out)?;
-        let len = self.out.len();
-        let size = u16::try_from(len).map_err(|_| RtdeError::TooLarge { len })?;
-        self.out[..2].copy_from_slice(&size.to_be_bytes());
+        r.data_package(&self.values, &mut self.out)?;
         self.stream.write_all(&self.out)?;
+        Ok(())
+    }
+
+    /// A data package of the client's (in `self.payload`) into the state; one of a recipe
+    /// it never set up is dropped, as a controller does.
+    fn take_inputs(&mut self, state: &mut impl ControllerState) -> Result<()> {
+        let (&id, values) = self.payload.split_first().ok_or(RtdeError::Truncated {
+            what: "DATA_PACKAGE recipe id",
+            need: 1,
+            have: 0,
+        })?;
+        if let Some(r) = self.inputs.iter().find(|r| r.id() == id) {
+            r.decode_into(values, &mut self.values)?;
+            for (name, v) in r.names().iter().zip(&self.values) {
+                state.input(name, *v);
+            }
+        }
         Ok(())
     }
 
