@@ -543,8 +543,6 @@ mod tests {
                 r.command_max_jump_mm = 0.001;
                 r.time_above_f_max_s = 0.0;
                 r.peak_commanded_force_n = 6.0;
-                r.peak_joint_speed_rad_s = 4.0;
-                r.peak_end_speed_m_s = 0.15;
                 r
             })
             .collect()

@@ -146,13 +146,6 @@ pub struct RunResult {
     /// the force's push (what the command would press with if held; 0 out of contact).
     #[serde(default, deserialize_with = "nan_if_null")]
     pub peak_commanded_force_n: f64,
-    /// The fastest any joint turned, rad/s (the plant's true joint speeds, in 0.1 ms
-    /// samples): what the safety layer's joint-speed stop is measured against.
-    #[serde(default, deserialize_with = "nan_if_null")]
-    pub peak_joint_speed_rad_s: f64,
-    /// The fastest the tool end moved, m/s (true, in 0.1 ms samples).
-    #[serde(default, deserialize_with = "nan_if_null")]
-    pub peak_end_speed_m_s: f64,
     /// Mean contact force above the 2 N filter, N.
     pub mean_contact_force_n: Option<f64>,
     /// Collisions: contact onsets above 2 N.
@@ -222,10 +215,6 @@ struct Observed {
     confusion: Confusion,
     seen: usize,
     trace: Option<RunTrace>,
-    /// The fastest true joint speed seen, rad/s.
-    peak_joint_speed_rad_s: f64,
-    /// The fastest true end speed seen, m/s.
-    peak_end_speed_m_s: f64,
 }
 
 fn deg(rad: f64) -> f64 {
@@ -284,8 +273,6 @@ impl Observed {
             explorations: Vec::new(),
             confusion: Confusion::default(),
             seen: 0,
-            peak_joint_speed_rad_s: 0.0,
-            peak_end_speed_m_s: 0.0,
             trace: keep_trace.then(|| {
                 let n = samples / KEEP_EVERY + 1;
                 RunTrace {
@@ -325,8 +312,6 @@ impl Observed {
         c: &AnyController<R, N>,
     ) {
         let truth = world.truth();
-        self.peak_joint_speed_rad_s = self.peak_joint_speed_rad_s.max(truth.qd.amax());
-        self.peak_end_speed_m_s = self.peak_end_speed_m_s.max(truth.xd_end.norm());
         let xc = c.command_position();
         self.command.push(xc);
         self.take_explorations(c.log(), &truth.features, truth.finished);
@@ -377,8 +362,6 @@ fn cut_short(spec: &RunSpec, status: RunStatus) -> RunResult {
         peak_force_n: f64::NAN,
         time_above_f_max_s: f64::NAN,
         peak_commanded_force_n: f64::NAN,
-        peak_joint_speed_rad_s: f64::NAN,
-        peak_end_speed_m_s: f64::NAN,
         mean_contact_force_n: None,
         collisions: 0,
         collision_peaks_n: Vec::new(),
@@ -706,8 +689,6 @@ fn run_built<P: PlantRobot<N>, R: Robot<N, 2>, const N: usize>(
         peak_force_n: peak_n,
         time_above_f_max_s,
         peak_commanded_force_n,
-        peak_joint_speed_rad_s: obs.peak_joint_speed_rad_s,
-        peak_end_speed_m_s: obs.peak_end_speed_m_s,
         mean_contact_force_n: fs.mean_contact_n,
         collisions: cols.len() as u32,
         collision_peaks_n: cols.iter().map(|c| c.peak_n).collect(),

@@ -264,7 +264,8 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
         "## Sensor faults (the controller's frames corrupted before the safety layer)\n\n\
          | fault | runs | Finish | success | safe stops | rejected frames | false Finish | \
          largest torque sent (N m) | largest commanded force (N) | peak contact force (max, N) | \
-         time above F_max (max, ms) | fastest joint (max, rad/s) | fastest end (max, m/s) | \
+         time above F_max (max, ms) | fastest joint read (max, rad/s) | \
+         fastest end read (max, m/s) | \
          diverged | failed to run |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -302,8 +303,8 @@ pub(super) fn faults(md: &mut String, results: &[RunResult]) {
             fmt(max(g.iter().map(|r| r.peak_commanded_force_n)), 2),
             fmt(max(g.iter().map(|r| r.peak_force_n)), 2),
             fmt(max(g.iter().map(|r| 1e3 * r.time_above_f_max_s)), 1),
-            fmt(max(g.iter().map(|r| r.peak_joint_speed_rad_s)), 1),
-            fmt(max(g.iter().map(|r| r.peak_end_speed_m_s)), 2),
+            fmt(max(g.iter().map(|r| r.safety.peak_joint_speed_rad_s)), 1),
+            fmt(max(g.iter().map(|r| r.safety.peak_end_speed_m_s)), 2),
             count(&|r| matches!(r.status, RunStatus::Diverged(_))),
             count(&|r| matches!(r.status, RunStatus::Failed(_))),
         );
