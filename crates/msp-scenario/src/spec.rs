@@ -522,8 +522,9 @@ pub struct RunSpec {
     /// of `M_d` against `lambda` that explains 5.1.1's values).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub impedance_m_d: Option<f64>,
-    /// Override of the impedance damping `B_d` of (61), N s/m, on both axes; on the planar arm
-    /// the lateral axis then takes it times `setting::PLANAR_LATERAL_DAMPING_FACTOR` (the
+    /// Override of the impedance damping `B_d` of (61), N s/m: the insertion axis's (and the
+    /// UR3's lateral axis's; the planar arm's lateral axis takes it times
+    /// `setting::PLANAR_LATERAL_DAMPING_FACTOR`) (the
     /// setting's otherwise: at a sensor's or robot's period, the damping designed for its
     /// delay).
     #[serde(default, skip_serializing_if = "Option::is_none")]
