@@ -24,6 +24,7 @@ tasks:
                     needs cargo-fuzz: `cargo install cargo-fuzz`)
   merge             join shards' runs.jsonl into one report
   convergence       compare two runs of one matrix at two plant steps
+  ur3-sim           a simulated UR3 controller (RTDE, dashboard, script port) on loopback
 ";
 
 /// `cargo xtask test --help`.
@@ -103,6 +104,63 @@ usage: cargo xtask convergence COARSE FINE
   scenario by scenario; fails when one diverges
 ";
 
+/// `cargo xtask ur3-sim --help`.
+pub const UR3_SIM_USAGE: &str = "\
+usage: cargo xtask ur3-sim [OPTIONS]
+
+  a simulated UR3 controller: RTDE (port 30004), the dashboard (29999) and the script
+  port (30002), served from the UR3 model's world (workpiece 1, the platform moving at
+  A = 1 mm, f = 1 Hz); prints `listening on HOST` once every port accepts and serves
+  until Ctrl-C or SIGTERM
+
+  --host IP              the address to bind (default 127.0.0.1; any 127.0.0.N)
+  --robot cb3|e-series   the controller it answers as (default cb3: 125 Hz, as in the
+                         paper's experiments; e-series: 500 Hz)
+  --lock-step            one controller period per data package a client sends, instead
+                         of one per period of the wall clock
+  --running              start with the arm running (default: powered off, as after
+                         booting; `power on` and `brake release` on the dashboard)
+  --seed N               the world's seed (sensor noise; default 0)
+  --record FILE          write each period's served state (timestamp, actual_q,
+                         actual_TCP_pose, actual_TCP_force, modes) to FILE as JSON lines
+  --rtde-port P          (default 30004)
+  --dashboard-port P     (default 29999)
+  --script-port P        (default 30002)
+";
+
+/// What `cargo xtask ur3-sim` serves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ur3SimArgs {
+    /// The address bound.
+    pub host: std::net::IpAddr,
+    /// An e-Series instead of a CB3.
+    pub e_series: bool,
+    /// Lock-step instead of real time.
+    pub lock_step: bool,
+    /// Running from the start.
+    pub running: bool,
+    /// The world's seed.
+    pub seed: u64,
+    /// RTDE, dashboard and script ports.
+    pub ports: [u16; 3],
+    /// Where each period's served state is written.
+    pub record: Option<PathBuf>,
+}
+
+impl Default for Ur3SimArgs {
+    fn default() -> Self {
+        Self {
+            host: std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST),
+            e_series: false,
+            lock_step: false,
+            running: false,
+            seed: 0,
+            ports: [30_004, 29_999, 30_002],
+            record: None,
+        }
+    }
+}
+
 /// What `cargo xtask scenarios` runs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScenariosArgs {
@@ -142,6 +200,8 @@ pub enum Task {
         /// The shards' runs.
         inputs: Vec<PathBuf>,
     },
+    /// `cargo xtask ur3-sim ...`.
+    Ur3Sim(Ur3SimArgs),
     /// `cargo xtask convergence COARSE FINE`.
     Convergence {
         /// The matrix at the chosen step.
@@ -343,8 +403,58 @@ pub fn parse_with_env(
                 )),
             }
         }
+        "ur3-sim" => ur3_sim(&mut p).map(|a| a.map_or(Task::Help(UR3_SIM_USAGE), Task::Ur3Sim)),
         other => Err(format!("unknown task `{other}`\n\n{USAGE}")),
     }
+}
+
+/// The options of `ur3-sim` (`None` for `--help`).
+fn ur3_sim(p: &mut lexopt::Parser) -> Result<Option<Ur3SimArgs>, String> {
+    let e = |err: lexopt::Error| err.to_string();
+    let mut a = Ur3SimArgs::default();
+    let port = |v: OsString, flag: &str| -> Result<u16, String> {
+        let s = text(v, flag)?;
+        s.parse::<u16>()
+            .map_err(|_| format!("{flag} expects a port (0 to 65535), got `{s}`"))
+    };
+    while let Some(arg) = p.next().map_err(e)? {
+        match arg {
+            Long("help") | Short('h') => return Ok(None),
+            Long("host") => {
+                let s = text(p.value().map_err(e)?, "--host")?;
+                a.host = s
+                    .parse()
+                    .map_err(|_| format!("--host expects an IP address, got `{s}`"))?;
+            }
+            Long("robot") => {
+                a.e_series = match text(p.value().map_err(e)?, "--robot")?.as_str() {
+                    "cb3" => false,
+                    "e-series" => true,
+                    other => {
+                        return Err(format!(
+                            "--robot expects cb3 or e-series, got `{other}`\n\n{UR3_SIM_USAGE}"
+                        ));
+                    }
+                };
+            }
+            Long("lock-step") => a.lock_step = true,
+            Long("running") => a.running = true,
+            Long("seed") => {
+                let s = text(p.value().map_err(e)?, "--seed")?;
+                a.seed = s
+                    .parse()
+                    .map_err(|_| format!("--seed expects a whole number, got `{s}`"))?;
+            }
+            Long("rtde-port") => a.ports[0] = port(p.value().map_err(e)?, "--rtde-port")?,
+            Long("dashboard-port") => {
+                a.ports[1] = port(p.value().map_err(e)?, "--dashboard-port")?;
+            }
+            Long("script-port") => a.ports[2] = port(p.value().map_err(e)?, "--script-port")?,
+            Long("record") => a.record = Some(PathBuf::from(p.value().map_err(e)?)),
+            other => return Err(unexpected(other, UR3_SIM_USAGE)),
+        }
+    }
+    Ok(Some(a))
 }
 
 /// The options of `scenarios` (`None` for `--help`).
@@ -418,6 +528,7 @@ mod tests {
             ("scenarios", SCENARIOS_USAGE),
             ("merge", MERGE_USAGE),
             ("convergence", CONVERGENCE_USAGE),
+            ("ur3-sim", UR3_SIM_USAGE),
         ] {
             assert_eq!(
                 parse_str(&format!("{task} --help")),
@@ -445,6 +556,48 @@ mod tests {
             "auto/N",
         ] {
             assert!(SCENARIOS_USAGE.contains(flag), "{flag}");
+        }
+    }
+
+    #[test]
+    fn ur3_sim_options_parse_and_bad_values_are_named() {
+        assert_eq!(
+            parse_str("ur3-sim"),
+            Ok(Task::Ur3Sim(Ur3SimArgs::default()))
+        );
+        let Task::Ur3Sim(a) = parse_str(
+            "ur3-sim --host 127.0.0.7 --robot e-series --lock-step --running --seed 9 \
+             --rtde-port 0 --dashboard-port 1 --script-port 2 --record /tmp/r.jsonl",
+        )
+        .unwrap() else {
+            panic!()
+        };
+        assert_eq!(a.host.to_string(), "127.0.0.7");
+        assert!(a.e_series && a.lock_step && a.running);
+        assert_eq!((a.seed, a.ports), (9, [0, 1, 2]));
+        assert_eq!(a.record, Some(PathBuf::from("/tmp/r.jsonl")));
+        for (args, named) in [
+            ("ur3-sim --host nowhere", "--host"),
+            ("ur3-sim --robot ur5", "--robot"),
+            ("ur3-sim --seed -1", "--seed"),
+            ("ur3-sim --rtde-port 70000", "--rtde-port"),
+            ("ur3-sim --fast", "--fast"),
+        ] {
+            let e = parse_str(args).unwrap_err();
+            assert!(e.contains(named), "{args}: {e}");
+        }
+        for flag in [
+            "--host",
+            "--robot",
+            "--lock-step",
+            "--running",
+            "--seed",
+            "--rtde-port",
+            "--dashboard-port",
+            "--script-port",
+            "--record",
+        ] {
+            assert!(UR3_SIM_USAGE.contains(flag), "{flag}");
         }
     }
 

@@ -8,11 +8,13 @@
 //! cargo xtask fuzz [SECONDS]  every cargo-fuzz target of fuzz/, SECONDS each
 //! cargo xtask merge           join sharded scenario runs into one report
 //! cargo xtask convergence     compare a matrix at two plant steps
+//! cargo xtask ur3-sim         a simulated UR3 controller on loopback
 //! ```
 
 mod bench;
 mod cli;
 mod scenarios;
+mod ur3;
 
 use std::env;
 use std::path::{Path, PathBuf};
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
         Task::Scenarios(args) => scenarios::scenarios(&args, &root()),
         Task::Merge { out, inputs } => scenarios::merge(out, &inputs, &root()),
         Task::Convergence { coarse, fine } => scenarios::convergence(&coarse, &fine),
+        Task::Ur3Sim(args) => ur3::ur3_sim(&args),
     });
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -74,7 +74,7 @@ fn build_info(root: &Path) -> String {
 }
 
 /// A flag that SIGINT and SIGTERM set; a second signal ends the process at once (status 130).
-fn interrupt_flag() -> Result<Arc<AtomicBool>, String> {
+pub(crate) fn interrupt_flag() -> Result<Arc<AtomicBool>, String> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))

@@ -562,6 +562,12 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
         &self.robot
     }
 
+    /// The robot, to change its own servo's state (a controller that stops its arm, say);
+    /// the arm's state `q`, `q'` stays the world's ([`World::set_state`]).
+    pub fn robot_mut(&mut self) -> &mut R {
+        &mut self.robot
+    }
+
     /// The workpiece (sizes, reachable region, features in the object frame).
     pub fn workpiece(&self) -> &Workpiece {
         &self.workpiece

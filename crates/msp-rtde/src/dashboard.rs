@@ -71,6 +71,31 @@ impl Command {
         })
     }
 
+    /// The command of `line` as a dashboard server reads it (without case, surrounding
+    /// whitespace and the line break ignored); `None` for a line that is none of these.
+    pub fn parse(line: &str) -> Option<Self> {
+        let line = line.trim();
+        let lower = line.to_ascii_lowercase();
+        Some(match lower.as_str() {
+            "power on" => Command::PowerOn,
+            "power off" => Command::PowerOff,
+            "brake release" => Command::BrakeRelease,
+            "play" => Command::Play,
+            "pause" => Command::Pause,
+            "stop" => Command::Stop,
+            "unlock protective stop" => Command::UnlockProtectiveStop,
+            "close safety popup" => Command::CloseSafetyPopup,
+            "robotmode" => Command::RobotMode,
+            "safetystatus" => Command::SafetyStatus,
+            "programstate" => Command::ProgramState,
+            _ => {
+                let program = lower.strip_prefix("load ").map(|_| line[5..].trim())?;
+                Command::Load(program.to_owned()).line().ok()?;
+                Command::Load(program.to_owned())
+            }
+        })
+    }
+
     /// The starts of a reply that mean the command was done (compared without case).
     pub fn accepted(&self) -> &'static [&'static str] {
         match self {
@@ -243,6 +268,38 @@ mod tests {
         let long = "x".repeat(MAX_REPLY_LEN + 10);
         let mut d = dashboard(&long);
         assert!(matches!(d.send(&Command::RobotMode), Err(RtdeError::Io(_))));
+    }
+
+    #[test]
+    fn every_command_line_parses_back_to_its_command() {
+        for c in [
+            Command::PowerOn,
+            Command::PowerOff,
+            Command::BrakeRelease,
+            Command::Load("/programs/msp.urp".into()),
+            Command::Play,
+            Command::Pause,
+            Command::Stop,
+            Command::UnlockProtectiveStop,
+            Command::CloseSafetyPopup,
+            Command::RobotMode,
+            Command::SafetyStatus,
+            Command::ProgramState,
+        ] {
+            assert_eq!(Command::parse(&c.line().unwrap()), Some(c.clone()));
+            assert_eq!(
+                Command::parse(&format!("{}\r\n", c.line().unwrap())),
+                Some(c)
+            );
+        }
+        assert_eq!(Command::parse("PROGRAMSTATE"), Some(Command::ProgramState));
+        assert_eq!(
+            Command::parse("load  Msp.urp "),
+            Some(Command::Load("Msp.urp".into()))
+        );
+        for bad in ["", "load ", "load", "fly", "power"] {
+            assert_eq!(Command::parse(bad), None, "{bad:?}");
+        }
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! | [`package`] | the packages of protocol versions 2 and 1, their framing, and decoding by direction ([`decode_from_controller`], [`decode_from_client`]) that never panics |
 //! | [`types`] | [`FieldType`] and [`Value`]: RTDE's types and their big-endian encoding |
 //! | [`fields`] | the field names of UR's guide and their types, registers included |
+//! | [`modes`] | `robot_mode`, `safety_mode`, `runtime_state` with UR's codes, and whether the arm may move ([`Modes::motion_allowed`]) |
 //! | [`recipe`] | [`Recipe`]: one setup's fields and types, and the codec of its data packages |
 //! | [`client`] | [`Client`]: a blocking client (version 2 with a fallback to 1, setup, start, pause, data both ways, text messages) |
 //! | [`server`] | [`Session`]: the controller's side of one connection, answering from a [`ControllerState`] (what a simulated UR controller serves) and publishing the output recipe when the caller says |
@@ -55,6 +56,7 @@ pub mod client;
 pub mod dashboard;
 pub mod error;
 pub mod fields;
+pub mod modes;
 mod net;
 pub mod package;
 pub mod recipe;
@@ -65,6 +67,7 @@ pub mod types;
 pub use client::Client;
 pub use dashboard::Dashboard;
 pub use error::{Result, RtdeError};
+pub use modes::{Modes, MotionBlocked, RobotMode, RuntimeState, SafetyMode};
 pub use package::{
     ControllerVersion, Level, Package, TextMessage, decode_from_client, decode_from_controller,
 };

@@ -433,8 +433,11 @@ pub fn decode_from_controller(code: u8, payload: &[u8], version: u16) -> Result<
     })
 }
 
+/// A setup's comma-separated names. One trailing comma is taken as the list's end, not an
+/// empty name: ur_rtde sends one, and a controller accepts it.
 fn names(bytes: &[u8], what: &'static str) -> Result<Vec<String>> {
     let s = utf8(bytes, what)?;
+    let s = s.strip_suffix(',').unwrap_or(&s);
     if s.is_empty() {
         return Ok(Vec::new());
     }
@@ -528,6 +531,24 @@ mod tests {
         assert_eq!(usize::from(u16::from_be_bytes([v2[0], v2[1]])), v2.len());
         let v1 = bytes(&p, 1);
         assert_eq!(&v1[3..], b"timestamp,actual_q");
+    }
+
+    #[test]
+    fn a_setup_s_trailing_comma_ends_its_list_as_ur_rtde_sends_it() {
+        let payload = [&500.0f64.to_be_bytes()[..], b"timestamp,actual_q,"].concat();
+        let Package::SetupOutputs { names, .. } =
+            decode_from_client(code::SETUP_OUTPUTS, &payload, 2).unwrap()
+        else {
+            panic!()
+        };
+        assert_eq!(names, ["timestamp", "actual_q"]);
+        // Only one: an empty name inside the list stays a name (which no table has).
+        let Package::SetupInputs { names } =
+            decode_from_client(code::SETUP_INPUTS, b"a,,", 2).unwrap()
+        else {
+            panic!()
+        };
+        assert_eq!(names, ["a", ""]);
     }
 
     #[test]

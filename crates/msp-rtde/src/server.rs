@@ -57,8 +57,10 @@ pub struct Session<S> {
     stream: S,
     version: u16,
     outputs: Option<Recipe>,
+    frequency_hz: f64,
     inputs: Vec<Recipe>,
     started: bool,
+    data_packages: u64,
     payload: Vec<u8>,
     out: Vec<u8>,
     values: Vec<Value>,
@@ -71,8 +73,10 @@ impl<S: Read + Write> Session<S> {
             stream,
             version: 1,
             outputs: None,
+            frequency_hz: 0.0,
             inputs: Vec::new(),
             started: false,
+            data_packages: 0,
             payload: Vec::with_capacity(4096),
             out: Vec::with_capacity(4096),
             values: Vec::new(),
@@ -87,6 +91,29 @@ impl<S: Read + Write> Session<S> {
     /// The output recipe, once set up.
     pub fn outputs(&self) -> Option<&Recipe> {
         self.outputs.as_ref()
+    }
+
+    /// The output frequency the client asked for in its accepted setup, Hz (0 before one;
+    /// protocol version 1 has none and asks for the controller's own rate, which the caller
+    /// applies).
+    pub fn frequency_hz(&self) -> f64 {
+        self.frequency_hz
+    }
+
+    /// The protocol version in use (1 until the client asks for another).
+    pub fn protocol_version(&self) -> u16 {
+        self.version
+    }
+
+    /// How many data packages of inputs the client has sent (a lock-step controller advances
+    /// one period per package).
+    pub fn data_packages(&self) -> u64 {
+        self.data_packages
+    }
+
+    /// The connection's stream.
+    pub fn stream(&self) -> &S {
+        &self.stream
     }
 
     /// Reads and answers one package from the client; `Ok(false)` when the client closed
@@ -110,6 +137,7 @@ impl<S: Read + Write> Session<S> {
         if c == code::DATA_PACKAGE {
             // A client's inputs, every cycle: decoded in place, nothing allocated.
             self.take_inputs(state)?;
+            self.data_packages += 1;
             return Ok(true);
         }
         let reply = match decode_from_client(c, &self.payload, self.version)? {
@@ -121,7 +149,10 @@ impl<S: Read + Write> Session<S> {
                 Some(Package::ProtocolVersionAccepted(ok))
             }
             Package::GetControllerVersion => Some(Package::ControllerVersion(state.version())),
-            Package::SetupOutputs { names, .. } => Some(self.setup_outputs(names, state)),
+            Package::SetupOutputs {
+                names,
+                frequency_hz,
+            } => Some(self.setup_outputs(names, frequency_hz, state)),
             Package::SetupInputs { names } => Some(self.setup_inputs(names, state)),
             Package::Start => {
                 self.started = self.outputs.is_some();
@@ -184,7 +215,12 @@ impl<S: Read + Write> Session<S> {
         Ok(())
     }
 
-    fn setup_outputs(&mut self, names: Vec<String>, state: &impl ControllerState) -> Package {
+    fn setup_outputs(
+        &mut self,
+        names: Vec<String>,
+        frequency_hz: f64,
+        state: &impl ControllerState,
+    ) -> Package {
         let types: Vec<Option<FieldType>> = names
             .iter()
             .map(|n| fields::output_type(n).filter(|t| state.output(n, *t).is_some()))
@@ -192,6 +228,7 @@ impl<S: Read + Write> Session<S> {
         let text = join(&types, |t| t.map_or("NOT_FOUND", FieldType::name));
         if let Some(t) = types.into_iter().collect::<Option<Vec<_>>>() {
             self.outputs = Some(Recipe::new(1, names, t));
+            self.frequency_hz = frequency_hz;
         }
         Package::SetupOutputsReply {
             recipe_id: 1,

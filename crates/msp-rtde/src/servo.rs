@@ -165,6 +165,34 @@ msp_servo()
     }
 }
 
+impl ServoScript {
+    /// The parameters of a script that [`ServoScript::text`] made, read back from its text
+    /// (what a simulated controller does to emulate the script's register protocol without
+    /// interpreting URScript); `None` for any other program, or one whose parameters lie
+    /// outside the controller's ranges.
+    pub fn from_text(text: &str) -> Option<Self> {
+        if !text.trim_start().starts_with("def msp_servo():") {
+            return None;
+        }
+        let between = |prefix: &str, end: char| -> Option<&str> {
+            let rest = &text[text.find(prefix)? + prefix.len()..];
+            Some(&rest[..rest.find(end)?])
+        };
+        let number = |s: &str| s.trim().parse::<f64>().ok();
+        let mut servoj = between("], 0, 0, ", ')')?.split(',');
+        let mut next = || servoj.next().and_then(number);
+        let (period_s, lookahead_s, gain) = (next()?, next()?, next()?);
+        let script = Self {
+            period_s,
+            lookahead_s,
+            gain,
+            watchdog_s: number(between("if stale > ", ':')?)?,
+            stop_deceleration_rad_s2: number(between("stopj(", ')')?)?,
+        };
+        script.validate().ok().map(|()| script)
+    }
+}
+
 /// What the client writes each cycle: the watchdog, counted here, and a command.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ScriptInputs {
@@ -285,6 +313,59 @@ mod tests {
                 .filter(|l| l.trim_start().starts_with("if "))
                 .count();
         assert_eq!(opens, s.lines().filter(|l| l.trim() == "end").count());
+    }
+
+    #[test]
+    fn a_script_s_parameters_are_read_back_from_its_text_and_other_programs_are_not_taken() {
+        for s in [
+            ServoScript::cb3(),
+            ServoScript::e_series(),
+            ServoScript {
+                lookahead_s: 0.03,
+                gain: 2000.0,
+                watchdog_s: 0.1 / 3.0,
+                stop_deceleration_rad_s2: 0.7,
+                ..ServoScript::cb3()
+            },
+        ] {
+            assert_eq!(ServoScript::from_text(&s.text().unwrap()), Some(s));
+        }
+        assert_eq!(
+            ServoScript::from_text("def other():\n  sync()\nend\n"),
+            None
+        );
+        assert_eq!(ServoScript::from_text(""), None);
+        // The right name with a mangled servoj line, or parameters out of range.
+        let text = ServoScript::cb3().text().unwrap();
+        assert_eq!(
+            ServoScript::from_text(&text.replace(", 0.1, 300)", ", 0.1)")),
+            None
+        );
+        assert_eq!(
+            ServoScript::from_text(&text.replace(", 300)", ", 9000)")),
+            None
+        );
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn any_valid_script_reads_back_exactly(
+            period_s in 0.002f64..0.1,
+            lookahead_s in 0.03f64..0.2,
+            gain in 100.0f64..2000.0,
+            watchdog_periods in 2.0f64..10.0,
+            a in 0.1f64..40.0,
+        ) {
+            let s = ServoScript {
+                period_s,
+                lookahead_s,
+                gain,
+                watchdog_s: (period_s * watchdog_periods).min(1.0),
+                stop_deceleration_rad_s2: a,
+            };
+            proptest::prop_assume!(s.validate().is_ok());
+            proptest::prop_assert_eq!(ServoScript::from_text(&s.text().unwrap()), Some(s));
+        }
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! | [`report`] | `runs.jsonl`, `summary.md`, plots; merging shards |
 //! | [`manifest`] | a report folder's `manifest.json` (the matrix's fingerprint, the shard); the checked merge of shards |
 //! | [`convergence`] | the same runs at two plant steps, compared per scenario |
+//! | [`link`] | the UR3 link: the simulated UR3 controller built from a run's spec |
 //!
 //! `cargo xtask scenarios` is the command-line front end; everything here is usable from a
 //! program of your own:
@@ -42,6 +43,7 @@ pub mod build;
 pub mod config;
 pub mod convergence;
 pub mod error;
+pub mod link;
 pub mod manifest;
 pub mod metrics;
 pub mod report;

@@ -10,6 +10,7 @@
 //! | [`payload`] | [`SensorMount`] (`T_R^F`), [`Payload`]: the tool's weight and the sensor's offsets identified from static poses and compensated out of the F/T reading |
 //! | [`servo`] | [`Servoj`]: a model of the UR controller's servoj; [`Ur3Plant`]: the UR3 as msp-plant's world robot with its own servo |
 //! | [`world`] | [`ur3_world_at`]: msp-plant's world around the UR3 |
+//! | [`sim`] | [`sim::SimUr3`]: a simulated UR3 controller around that world (RTDE's fields, the dashboard, the project's control script emulated), served on TCP by [`sim::server::SimServer`] in real time or lock-step |
 //!
 //! # Example
 //!
@@ -44,6 +45,7 @@ pub mod kinematics;
 pub mod payload;
 pub mod planar;
 pub mod servo;
+pub mod sim;
 pub mod world;
 
 pub use dynamics::{ARMATURE_KG_M2, Axis, LinkInertia, ModelError, UrArm, UrDynamics};
@@ -53,6 +55,9 @@ pub use payload::{Payload, PayloadError, SensorMount, Wrench};
 pub use planar::{ELBOW_UP_SEED_RAD, PlanarUr3, SectionPlane, Tool};
 pub use servo::{Servoj, ServojConfig, Ur3Plant};
 pub use world::{SetupError, ur3_world_at};
+
+/// The RTDE crate the simulated controller serves with, for a user who drives it.
+pub use msp_rtde as rtde;
 
 /// The README's example, run as a doctest.
 #[cfg(doctest)]

@@ -120,6 +120,11 @@ impl SectionPlane {
         self.projection() * v
     }
 
+    /// A task-frame vector (a force, a velocity) in the base frame.
+    pub fn vector_to_base(&self, v: &Vector2<f64>) -> Vector3<f64> {
+        self.depth() * v[0] + self.lateral() * v[1]
+    }
+
     /// The base-frame point's distance from the plane along its normal, m.
     pub fn out_of_plane_m(&self, p: &Vector3<f64>) -> f64 {
         self.normal().dot(&(p - Vector3::from(self.origin_m)))
@@ -322,6 +327,14 @@ mod tests {
         let mouth = arm.plane().to_base(&Vector2::new(0.32, 0.0));
         assert!((mouth - Vector3::new(0.0, -0.30, 0.10)).norm() < 1e-15);
         assert_eq!(arm.plane().normal(), Vector3::new(0.0, 1.0, 0.0));
+        // A vector there and back, and a point's offset as a vector.
+        let v = Vector2::new(0.3, -0.7);
+        let p = arm.plane();
+        assert!((p.vector_to_task(&p.vector_to_base(&v)) - v).norm() < 1e-15);
+        assert_eq!(
+            p.vector_to_base(&v),
+            p.to_base(&v) - p.to_base(&Vector2::zeros())
+        );
         let q = start(&arm);
         let x = arm.end_position(&q);
         assert!((x - Vector2::new(0.28, 0.0)).norm() < 1e-9, "{x}");

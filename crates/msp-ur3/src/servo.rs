@@ -138,6 +138,7 @@ pub struct Servoj {
     qd_ref: Joints,
     next_sample_s: f64,
     ik_failures: u64,
+    braking_rad_s2: Option<f64>,
 }
 
 impl Servoj {
@@ -164,6 +165,7 @@ impl Servoj {
             qd_ref: Joints::zeros(),
             next_sample_s: 0.0,
             ik_failures: 0,
+            braking_rad_s2: None,
         })
     }
 
@@ -180,6 +182,41 @@ impl Servoj {
     /// The joint reference the drives track.
     pub fn reference(&self) -> &Joints {
         &self.q_ref
+    }
+
+    /// The joint reference's velocity, rad/s.
+    pub fn reference_velocity(&self) -> &Joints {
+        &self.qd_ref
+    }
+
+    /// Stops the arm as URScript's `stopj(a)`: from now on the servo reads no command, and
+    /// each joint's reference decelerates at `deceleration_rad_s2` to rest, where it holds
+    /// until [`Servoj::resume`].
+    ///
+    /// # Errors
+    /// [`ModelError::Invalid`] for a deceleration that is not finite and positive.
+    pub fn stop(&mut self, deceleration_rad_s2: f64) -> Result<(), ModelError> {
+        if !(deceleration_rad_s2.is_finite() && deceleration_rad_s2 > 0.0) {
+            return Err(ModelError::Invalid {
+                field: "stop.deceleration_rad_s2".into(),
+                value: deceleration_rad_s2,
+                expected: "finite and positive",
+            });
+        }
+        self.braking_rad_s2 = Some(deceleration_rad_s2);
+        Ok(())
+    }
+
+    /// Whether the servo is stopping or stopped ([`Servoj::stop`]).
+    pub fn is_stopped(&self) -> bool {
+        self.braking_rad_s2.is_some()
+    }
+
+    /// Reads commands again after [`Servoj::stop`], the target where the reference stands.
+    pub fn resume(&mut self) {
+        if self.braking_rad_s2.take().is_some() {
+            self.target = self.q_ref;
+        }
     }
 
     /// Checks that a controller of period `period_s` can command this servo: the period is
@@ -215,21 +252,59 @@ impl Servoj {
         qd: &Joints,
         x_c: &Vector2<f64>,
     ) -> Vector6<f64> {
+        if let Some(a) = self.braking_rad_s2 {
+            return self.brake(arm, a, dt_s, q, qd);
+        }
         // A half step of slack: the sample lands on the step nearest each period boundary.
         if t_s + 0.5 * dt_s >= self.next_sample_s {
             match arm.posture(x_c, &self.target) {
                 Ok(target) => self.target = target,
                 Err(_) => self.ik_failures += 1,
             }
-            self.next_sample_s += self.config.period_s;
+            // The next period boundary ahead (more than one when resuming after a stop).
+            while self.next_sample_s <= t_s + 0.5 * dt_s {
+                self.next_sample_s += self.config.period_s;
+            }
         }
         let k = self.config.gain;
         let qdd_ref = (self.target - self.q_ref - self.qd_ref * self.config.lookahead_s) * k;
         self.qd_ref += qdd_ref * dt_s;
         self.q_ref += self.qd_ref * dt_s;
+        self.joint_servo(arm, &qdd_ref, q, qd)
+    }
+
+    /// The drives' computed torque tracking the reference, with its acceleration `qdd_ref`.
+    fn joint_servo(
+        &self,
+        arm: &PlanarUr3,
+        qdd_ref: &Joints,
+        q: &Joints,
+        qd: &Joints,
+    ) -> Vector6<f64> {
         let d = arm.dynamics();
         let a = qdd_ref + (self.qd_ref - qd) * self.kv + (self.q_ref - q) * self.kp;
         d.mass_matrix(q) * a + d.coriolis_matrix(q, qd) * qd + Dynamics::gravity(d, q)
+    }
+
+    /// One step of a stop: each joint's reference speed falls by `a dt` to zero, the
+    /// commands unread.
+    fn brake(
+        &mut self,
+        arm: &PlanarUr3,
+        a: f64,
+        dt_s: f64,
+        q: &Joints,
+        qd: &Joints,
+    ) -> Vector6<f64> {
+        let mut qdd_ref = Joints::zeros();
+        for (acc, v) in qdd_ref.iter_mut().zip(self.qd_ref.iter()) {
+            let dv = (a * dt_s).min(v.abs());
+            *acc = -v.signum() * dv / dt_s;
+        }
+        self.qd_ref += qdd_ref * dt_s;
+        self.q_ref += self.qd_ref * dt_s;
+        self.target = self.q_ref;
+        self.joint_servo(arm, &qdd_ref, q, qd)
     }
 }
 
@@ -261,6 +336,11 @@ impl Ur3Plant {
     /// The servo's state.
     pub fn servo(&self) -> &Servoj {
         &self.servo
+    }
+
+    /// The servo, to stop and resume it ([`Servoj::stop`]).
+    pub fn servo_mut(&mut self) -> &mut Servoj {
+        &mut self.servo
     }
 }
 

@@ -249,3 +249,58 @@ fn the_servo_and_plane_configs_are_refused_as_they_are_read_when_invalid() {
     let e = serde_json::from_value::<msp_ur3::SectionPlane>(plane).unwrap_err();
     assert!(e.to_string().contains("plane.depth_axis"), "{e}");
 }
+
+#[test]
+fn a_stop_brakes_every_joint_at_its_deceleration_and_a_resume_follows_commands_again() {
+    let c = quiet();
+    let mut w = world(&c, ServojConfig::e_series(), Vector2::new(-0.05, 0.0));
+    let start = w.truth().x_end;
+    // Moving sideways at speed: 30 mm in 0.2 s.
+    let far = Command::Position(start + Vector2::new(0.0, 0.03));
+    for _ in 0..2_000 {
+        w.step(&far).unwrap(); // 0.1 s
+    }
+    let speed = w.robot().servo().reference_velocity().abs().max();
+    assert!(speed > 0.05, "moving: {speed} rad/s");
+    let a = 3.0;
+    let v0 = *w.robot().servo().reference_velocity();
+    let r0 = *w.robot().servo().reference();
+    w.robot_mut().servo_mut().stop(a).unwrap();
+    assert!(w.robot().servo().is_stopped());
+    // Each joint's reference stops in |v| / a, having gone v |v| / 2a, and the commands are
+    // not read.
+    let steps = (speed / a / c.dt_s).ceil() as usize + 2;
+    for _ in 0..steps {
+        w.step(&far).unwrap();
+    }
+    assert_eq!(w.robot().servo().reference_velocity().abs().max(), 0.0);
+    let moved = w.robot().servo().reference() - r0;
+    for i in 0..6 {
+        let expected = v0[i] * v0[i].abs() / (2.0 * a);
+        assert!(
+            (moved[i] - expected).abs() < v0[i].abs() * c.dt_s + 1e-9,
+            "joint {i}: {} rad, expected {expected}",
+            moved[i]
+        );
+    }
+    for _ in 0..4_000 {
+        w.step(&far).unwrap(); // 0.2 s for the drives to settle
+    }
+    let stopped_at = w.truth().x_end;
+    assert!(w.truth().qd.abs().max() < 1e-3, "{}", w.truth().qd);
+    for _ in 0..2_000 {
+        w.step(&far).unwrap();
+    }
+    assert!((w.truth().x_end - stopped_at).norm() < 1e-5);
+    // Resumed, it follows the command again.
+    w.robot_mut().servo_mut().resume();
+    assert!(!w.robot().servo().is_stopped());
+    for _ in 0..40_000 {
+        w.step(&far).unwrap(); // 2 s
+    }
+    assert!((w.truth().x_end - (start + Vector2::new(0.0, 0.03))).norm() < 1e-4);
+    // A deceleration that is no deceleration is refused.
+    for bad in [0.0, -1.0, f64::NAN] {
+        assert!(w.robot_mut().servo_mut().stop(bad).is_err());
+    }
+}

@@ -1,0 +1,532 @@
+//! The simulated controller on TCP: RTDE, the dashboard and the script port, served from a
+//! [`SimUr3`] by one thread, in real time or in lock-step.
+//!
+//! One loop serves everything, so the world is stepped by one owner and every client sees
+//! the same period: each period it accepts new connections, answers every whole package
+//! and line that has arrived (nothing blocks on a slow client), steps the controller one
+//! period and publishes the output recipes.
+//!
+//! - [`Pacing::RealTime`] (the default): a period per period of the wall clock, so the
+//!   `timestamp` advances with it as a third-party client expects; each session gets its
+//!   recipe at the frequency it asked for (the controller's rate divided down).
+//! - [`Pacing::LockStep`]: a period per data package a client sends (its cycle), then one
+//!   output package to every session; a session that starts gets one package at once.
+//!   Simulated time then depends only on what the client sends, so traces are deterministic.
+
+use std::io::{ErrorKind, Read, Write};
+use std::net::{IpAddr, Ipv4Addr, SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use msp_rtde::Session;
+
+use super::{SimError, SimUr3, dashboard};
+
+/// How simulated time advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pacing {
+    /// One controller period per period of the wall clock.
+    #[default]
+    RealTime,
+    /// One controller period per data package from a client.
+    LockStep,
+}
+
+/// The TCP ports served.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Ports {
+    /// RTDE (30004).
+    pub rtde: u16,
+    /// The dashboard server (29999).
+    pub dashboard: u16,
+    /// The secondary interface, which takes scripts (30002).
+    pub script: u16,
+}
+
+impl Default for Ports {
+    fn default() -> Self {
+        Self {
+            rtde: 30_004,
+            dashboard: msp_rtde::dashboard::PORT,
+            script: msp_rtde::servo::SCRIPT_PORT,
+        }
+    }
+}
+
+impl Ports {
+    /// Ports the system picks (for tests that run side by side).
+    pub fn ephemeral() -> Self {
+        Self {
+            rtde: 0,
+            dashboard: 0,
+            script: 0,
+        }
+    }
+}
+
+/// Where and how the simulator serves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServerConfig {
+    /// The address bound (loopback by default; any 127.0.0.N works on Linux).
+    pub host: IpAddr,
+    /// The ports.
+    pub ports: Ports,
+    /// Real time or lock-step.
+    pub pacing: Pacing,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        Self {
+            host: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            ports: Ports::default(),
+            pacing: Pacing::RealTime,
+        }
+    }
+}
+
+/// What the server counted while it ran.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ServerStats {
+    /// Output packages sent.
+    pub published: u64,
+    /// RTDE, dashboard and script connections accepted.
+    pub accepted: u64,
+    /// Connections closed for an error (a malformed package, a client not reading).
+    pub dropped: u64,
+    /// Periods that began more than one period late (real time only).
+    pub late_periods: u64,
+    /// The latest start of a period after its due time, s (real time only).
+    pub worst_lateness_s: f64,
+}
+
+/// Whether a whole package waits on a stream.
+enum Waiting {
+    Nothing,
+    Package,
+    Closed,
+}
+
+/// Peeks whether a whole RTDE package (its size from the header) has arrived.
+fn package_waiting(stream: &TcpStream, buf: &mut [u8]) -> std::io::Result<Waiting> {
+    match stream.peek(&mut buf[..3]) {
+        Ok(0) => Ok(Waiting::Closed),
+        Ok(n) if n < 3 => Ok(Waiting::Nothing),
+        Ok(_) => {
+            let size = usize::from(u16::from_be_bytes([buf[0], buf[1]]));
+            if size < 3 {
+                // A malformed header: let the session read it and refuse it.
+                return Ok(Waiting::Package);
+            }
+            let n = stream.peek(&mut buf[..size])?;
+            Ok(if n >= size {
+                Waiting::Package
+            } else {
+                Waiting::Nothing
+            })
+        }
+        Err(e) if e.kind() == ErrorKind::WouldBlock => Ok(Waiting::Nothing),
+        Err(e) => Err(e),
+    }
+}
+
+/// Reads what a nonblocking stream has into `buf`; `Ok(true)` when the peer closed it.
+fn read_available(
+    stream: &mut TcpStream,
+    buf: &mut Vec<u8>,
+    limit: usize,
+) -> std::io::Result<bool> {
+    let mut chunk = [0u8; 4096];
+    loop {
+        match stream.read(&mut chunk) {
+            Ok(0) => return Ok(true),
+            Ok(n) => {
+                buf.extend_from_slice(&chunk[..n]);
+                if buf.len() > limit {
+                    return Err(std::io::Error::new(
+                        ErrorKind::InvalidData,
+                        format!("more than {limit} bytes without an end"),
+                    ));
+                }
+            }
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                return Ok(false);
+            }
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+struct RtdeClient {
+    session: Session<TcpStream>,
+    peer: SocketAddr,
+    data_packages: u64,
+    published: u64,
+}
+
+struct TextClient {
+    stream: TcpStream,
+    peer: SocketAddr,
+    buf: Vec<u8>,
+    /// The buffer's length at the last period (a script that stops growing is whole).
+    last_len: usize,
+}
+
+/// The longest script or dashboard line taken, bytes.
+const TEXT_LIMIT: usize = 1 << 20;
+
+/// The simulated controller on its ports (module docs).
+pub struct SimServer {
+    sim: SimUr3,
+    config: ServerConfig,
+    listeners: [TcpListener; 3],
+    rtde: Vec<RtdeClient>,
+    dashboards: Vec<TextClient>,
+    scripts: Vec<TextClient>,
+    peek: Vec<u8>,
+    cycles_due: u64,
+    stats: ServerStats,
+}
+
+impl std::fmt::Debug for SimServer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimServer")
+            .field("config", &self.config)
+            .field("ports", &self.ports())
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SimServer {
+    /// Binds the three ports of `config` around `sim`; nothing is served until
+    /// [`SimServer::run`] or [`SimServer::poll`].
+    ///
+    /// # Errors
+    /// The bind's I/O error (a port in use, an address not on this machine).
+    pub fn bind(sim: SimUr3, config: ServerConfig) -> std::io::Result<Self> {
+        let bind = |port| {
+            let l = TcpListener::bind(SocketAddr::new(config.host, port))?;
+            l.set_nonblocking(true)?;
+            Ok::<_, std::io::Error>(l)
+        };
+        let listeners = [
+            bind(config.ports.rtde)?,
+            bind(config.ports.dashboard)?,
+            bind(config.ports.script)?,
+        ];
+        Ok(Self {
+            sim,
+            config,
+            listeners,
+            rtde: Vec::new(),
+            dashboards: Vec::new(),
+            scripts: Vec::new(),
+            peek: vec![0; 1 << 16],
+            cycles_due: 0,
+            stats: ServerStats::default(),
+        })
+    }
+
+    /// The ports bound (the system's choice for a port of 0).
+    pub fn ports(&self) -> Ports {
+        let port = |l: &TcpListener| l.local_addr().map_or(0, |a| a.port());
+        Ports {
+            rtde: port(&self.listeners[0]),
+            dashboard: port(&self.listeners[1]),
+            script: port(&self.listeners[2]),
+        }
+    }
+
+    /// The controller.
+    pub fn sim(&self) -> &SimUr3 {
+        &self.sim
+    }
+
+    /// The controller, to change its state between polls (a fault injected, say).
+    pub fn sim_mut(&mut self) -> &mut SimUr3 {
+        &mut self.sim
+    }
+
+    /// What the server counted.
+    pub fn stats(&self) -> &ServerStats {
+        &self.stats
+    }
+
+    /// Serves until `stop` is set, reporting connections and events to `log`.
+    ///
+    /// # Errors
+    /// [`SimError`] when the world refuses a step; a client's error closes only its
+    /// connection.
+    pub fn run(&mut self, stop: &AtomicBool, log: &mut dyn FnMut(&str)) -> Result<(), SimError> {
+        self.run_observed(stop, log, &mut |_| {})
+    }
+
+    /// [`SimServer::run`], calling `on_period` with the controller after each period it
+    /// steps, before that period's outputs are published (a record of what the clients read).
+    ///
+    /// # Errors
+    /// As [`SimServer::run`].
+    pub fn run_observed(
+        &mut self,
+        stop: &AtomicBool,
+        log: &mut dyn FnMut(&str),
+        on_period: &mut dyn FnMut(&SimUr3),
+    ) -> Result<(), SimError> {
+        let period = Duration::from_secs_f64(self.sim.period_s());
+        let mut due = Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            match self.config.pacing {
+                Pacing::RealTime => {
+                    let now = Instant::now();
+                    if now < due {
+                        std::thread::sleep(due - now);
+                        continue;
+                    }
+                    let late = (now - due).as_secs_f64();
+                    self.stats.worst_lateness_s = self.stats.worst_lateness_s.max(late);
+                    if now > due + period {
+                        self.stats.late_periods += 1;
+                    }
+                    // Behind by more than ten periods: start again from now rather than
+                    // race through the backlog.
+                    due = if now > due + 10 * period { now } else { due } + period;
+                    self.poll_observed(log, on_period)?;
+                }
+                Pacing::LockStep => {
+                    if !self.poll_observed(log, on_period)? {
+                        std::thread::sleep(Duration::from_micros(50));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One turn of the loop: accepts, answers what has arrived, and (in real time, or in
+    /// lock-step when a client cycle is due) steps one period and publishes; `Ok(true)`
+    /// when it stepped.
+    ///
+    /// # Errors
+    /// As [`SimServer::run`].
+    pub fn poll(&mut self, log: &mut dyn FnMut(&str)) -> Result<bool, SimError> {
+        self.poll_observed(log, &mut |_| {})
+    }
+
+    /// [`SimServer::poll`] with the observer of [`SimServer::run_observed`].
+    ///
+    /// # Errors
+    /// As [`SimServer::run`].
+    pub fn poll_observed(
+        &mut self,
+        log: &mut dyn FnMut(&str),
+        on_period: &mut dyn FnMut(&SimUr3),
+    ) -> Result<bool, SimError> {
+        self.accept(log);
+        self.serve_dashboards(log);
+        self.serve_scripts(self.config.pacing == Pacing::LockStep, log);
+        self.serve_rtde(log);
+        let step = match self.config.pacing {
+            Pacing::RealTime => true,
+            Pacing::LockStep => self.cycles_due > 0,
+        };
+        if step {
+            self.cycles_due = self.cycles_due.saturating_sub(1);
+            self.sim.advance()?;
+            on_period(&self.sim);
+        }
+        self.publish(step, log);
+        Ok(step)
+    }
+
+    fn accept(&mut self, log: &mut dyn FnMut(&str)) {
+        for (i, l) in self.listeners.iter().enumerate() {
+            while let Ok((stream, peer)) = l.accept() {
+                let ready = stream
+                    .set_nonblocking(true)
+                    .and_then(|()| stream.set_nodelay(true));
+                if let Err(e) = ready {
+                    log(&format!("{peer}: {e}"));
+                    continue;
+                }
+                self.stats.accepted += 1;
+                match i {
+                    0 => {
+                        log(&format!("rtde: {peer} connected"));
+                        self.rtde.push(RtdeClient {
+                            session: Session::new(stream),
+                            peer,
+                            data_packages: 0,
+                            published: 0,
+                        });
+                    }
+                    1 => {
+                        let mut stream = stream;
+                        let greeting = format!("{}\n", dashboard::GREETING);
+                        if stream.write_all(greeting.as_bytes()).is_ok() {
+                            self.dashboards.push(TextClient {
+                                stream,
+                                peer,
+                                buf: Vec::new(),
+                                last_len: 0,
+                            });
+                        }
+                    }
+                    _ => self.scripts.push(TextClient {
+                        stream,
+                        peer,
+                        buf: Vec::new(),
+                        last_len: 0,
+                    }),
+                }
+            }
+        }
+    }
+
+    fn serve_rtde(&mut self, log: &mut dyn FnMut(&str)) {
+        let (sim, peek) = (&mut self.sim, &mut self.peek);
+        let mut dropped = 0;
+        let mut cycles = 0;
+        self.rtde.retain_mut(|c| {
+            let result = loop {
+                match package_waiting(c.session.stream(), peek) {
+                    Ok(Waiting::Nothing) => break Ok(true),
+                    Ok(Waiting::Closed) => break Ok(false),
+                    Ok(Waiting::Package) => match c.session.handle(sim) {
+                        Ok(true) => {}
+                        Ok(false) => break Ok(false),
+                        Err(e) => break Err(e.to_string()),
+                    },
+                    Err(e) => break Err(e.to_string()),
+                }
+            };
+            cycles += c.session.data_packages() - c.data_packages;
+            c.data_packages = c.session.data_packages();
+            match result {
+                Ok(true) => true,
+                Ok(false) => {
+                    log(&format!("rtde: {} disconnected", c.peer));
+                    false
+                }
+                Err(e) => {
+                    log(&format!("rtde: {} dropped: {e}", c.peer));
+                    dropped += 1;
+                    false
+                }
+            }
+        });
+        self.stats.dropped += dropped;
+        self.cycles_due += cycles;
+    }
+
+    fn publish(&mut self, stepped: bool, log: &mut dyn FnMut(&str)) {
+        let rate_hz = 1.0 / self.sim.period_s();
+        let periods = self.sim.periods();
+        let lock_step = self.config.pacing == Pacing::LockStep;
+        let sim = &self.sim;
+        let mut published = 0;
+        let mut dropped = 0;
+        self.rtde.retain_mut(|c| {
+            if !c.session.started() {
+                c.published = 0;
+                return true;
+            }
+            let due = if lock_step {
+                stepped || c.published == 0
+            } else {
+                let f = c.session.frequency_hz();
+                let every = if f > 0.0 {
+                    (rate_hz / f).round().max(1.0) as u64
+                } else {
+                    1
+                };
+                periods.is_multiple_of(every)
+            };
+            if !due {
+                return true;
+            }
+            match c.session.publish(sim) {
+                Ok(()) => {
+                    c.published += 1;
+                    published += 1;
+                    true
+                }
+                Err(e) => {
+                    log(&format!("rtde: {} dropped: {e}", c.peer));
+                    dropped += 1;
+                    false
+                }
+            }
+        });
+        self.stats.published += published;
+        self.stats.dropped += dropped;
+    }
+
+    fn serve_dashboards(&mut self, log: &mut dyn FnMut(&str)) {
+        let sim = &mut self.sim;
+        self.dashboards.retain_mut(|c| {
+            let closed = match read_available(&mut c.stream, &mut c.buf, TEXT_LIMIT) {
+                Ok(closed) => closed,
+                Err(e) => {
+                    log(&format!("dashboard: {} dropped: {e}", c.peer));
+                    return false;
+                }
+            };
+            while let Some(end) = c.buf.iter().position(|b| *b == b'\n') {
+                let line: Vec<u8> = c.buf.drain(..=end).collect();
+                let line = String::from_utf8_lossy(&line);
+                let reply = dashboard::reply(sim, &line);
+                log(&format!("dashboard: {} -> {reply}", line.trim()));
+                if c.stream.write_all(format!("{reply}\n").as_bytes()).is_err() {
+                    return false;
+                }
+            }
+            !closed
+        });
+    }
+
+    /// Takes the scripts that have arrived. With `wait` (lock-step), a script connection is
+    /// read to its end (for up to a second) as soon as it is accepted: a client sends its
+    /// script before it starts the synchronisation, so the script is taken before the
+    /// client's first cycle, whatever the timing, and the trace does not depend on it.
+    fn serve_scripts(&mut self, wait: bool, log: &mut dyn FnMut(&str)) {
+        let sim = &mut self.sim;
+        self.scripts.retain_mut(|c| {
+            if wait
+                && c.buf.is_empty()
+                && let Err(e) = c
+                    .stream
+                    .set_nonblocking(false)
+                    .and_then(|()| c.stream.set_read_timeout(Some(Duration::from_secs(1))))
+            {
+                log(&format!("script: {} dropped: {e}", c.peer));
+                return false;
+            }
+            let closed = match read_available(&mut c.stream, &mut c.buf, TEXT_LIMIT) {
+                Ok(closed) => closed,
+                Err(e) => {
+                    log(&format!("script: {} dropped: {e}", c.peer));
+                    return false;
+                }
+            };
+            // A script is whole when its sender closes, or when it ends a line and nothing
+            // more came for a period.
+            let settled = c.buf.len() == c.last_len && c.buf.ends_with(b"\n");
+            c.last_len = c.buf.len();
+            if !c.buf.is_empty() && (closed || settled) {
+                let text = String::from_utf8_lossy(&c.buf).into_owned();
+                c.buf.clear();
+                c.last_len = 0;
+                match sim.run_script(&text) {
+                    Ok(p) => log(&format!(
+                        "script: msp_servo running (period {} s, lookahead {} s, gain {}, watchdog {} s)",
+                        p.period_s, p.lookahead_s, p.gain, p.watchdog_s
+                    )),
+                    Err(e) => log(&format!("script: refused: {e}")),
+                }
+            }
+            !closed
+        });
+    }
+}
