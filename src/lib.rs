@@ -14,6 +14,7 @@ pub use msp_control as control;
 pub use msp_correct as correct;
 pub use msp_estimate as estimate;
 pub use msp_evidence as evidence;
+pub use msp_netft as netft;
 pub use msp_plant as plant;
 pub use msp_rtde as rtde;
 pub use msp_scenario as scenario;

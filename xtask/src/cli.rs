@@ -121,6 +121,10 @@ usage: cargo xtask ur3-sim [OPTIONS]
   --running              start with the arm running (default: powered off, as after
                          booting; `power on` and `brake release` on the dashboard)
   --seed N               the world's seed (sensor noise; default 0)
+  --netft                also serve a simulated ATI Net F/T on the flange: RDT on UDP
+                         49152, its calibration page on HTTP 8080
+  --netft-rdt-port P     the Net F/T's RDT port (implies --netft)
+  --netft-http-port P    the Net F/T's web port (implies --netft)
   --record FILE          write each period's served state (timestamp, actual_q,
                          actual_TCP_pose, actual_TCP_force, modes) to FILE as JSON lines
   --rtde-port P          (default 30004)
@@ -145,6 +149,8 @@ pub struct Ur3SimArgs {
     pub ports: [u16; 3],
     /// Where each period's served state is written.
     pub record: Option<PathBuf>,
+    /// A simulated Net F/T's RDT and web ports.
+    pub netft: Option<[u16; 2]>,
 }
 
 impl Default for Ur3SimArgs {
@@ -157,6 +163,7 @@ impl Default for Ur3SimArgs {
             seed: 0,
             ports: [30_004, 29_999, 30_002],
             record: None,
+            netft: None,
         }
     }
 }
@@ -451,6 +458,17 @@ fn ur3_sim(p: &mut lexopt::Parser) -> Result<Option<Ur3SimArgs>, String> {
             }
             Long("script-port") => a.ports[2] = port(p.value().map_err(e)?, "--script-port")?,
             Long("record") => a.record = Some(PathBuf::from(p.value().map_err(e)?)),
+            Long("netft") => {
+                a.netft.get_or_insert([49_152, 8_080]);
+            }
+            Long("netft-rdt-port") => {
+                let v = port(p.value().map_err(e)?, "--netft-rdt-port")?;
+                a.netft.get_or_insert([49_152, 8_080])[0] = v;
+            }
+            Long("netft-http-port") => {
+                let v = port(p.value().map_err(e)?, "--netft-http-port")?;
+                a.netft.get_or_insert([49_152, 8_080])[1] = v;
+            }
             other => return Err(unexpected(other, UR3_SIM_USAGE)),
         }
     }
@@ -576,6 +594,15 @@ mod tests {
         assert!(a.e_series && a.lock_step && a.running);
         assert_eq!((a.seed, a.ports), (9, [0, 1, 2]));
         assert_eq!(a.record, Some(PathBuf::from("/tmp/r.jsonl")));
+        assert_eq!(a.netft, None);
+        let Task::Ur3Sim(a) = parse_str("ur3-sim --netft").unwrap() else {
+            panic!()
+        };
+        assert_eq!(a.netft, Some([49_152, 8_080]));
+        let Task::Ur3Sim(a) = parse_str("ur3-sim --netft-http-port 9000").unwrap() else {
+            panic!()
+        };
+        assert_eq!(a.netft, Some([49_152, 9_000]));
         for (args, named) in [
             ("ur3-sim --host nowhere", "--host"),
             ("ur3-sim --robot ur5", "--robot"),
@@ -596,6 +623,9 @@ mod tests {
             "--dashboard-port",
             "--script-port",
             "--record",
+            "--netft",
+            "--netft-rdt-port",
+            "--netft-http-port",
         ] {
             assert!(UR3_SIM_USAGE.contains(flag), "{flag}");
         }

@@ -8,7 +8,7 @@ use msp_ur3::sim::SimUr3;
 
 use msp_scenario::RobotKind;
 use msp_scenario::link::{sim_spec, simulated_controller};
-use msp_ur3::sim::server::{Pacing, Ports, ServerConfig, SimServer};
+use msp_ur3::sim::server::{NetFtPorts, Pacing, Ports, ServerConfig, SimServer};
 use msp_ur3::sim::{Generation, SimConfig};
 
 use crate::cli::Ur3SimArgs;
@@ -40,6 +40,7 @@ pub fn ur3_sim(args: &Ur3SimArgs) -> Result<(), String> {
         } else {
             Pacing::RealTime
         },
+        netft: args.netft.map(|[rdt, http]| NetFtPorts { rdt, http }),
     };
     let mut server = SimServer::bind(sim, server_config)
         .map_err(|e| format!("cannot bind {}: {e}", args.host))?;
@@ -60,13 +61,37 @@ pub fn ur3_sim(args: &Ur3SimArgs) -> Result<(), String> {
         None => None,
     };
     let mut record_error = None;
+    let netft = args.netft.is_some();
+    let mut ft_sequence = 0u32;
     let mut on_period = |sim: &SimUr3| {
+        let mut state = served_state(sim);
+        if netft {
+            // The external sensor's samples of this period, numbered as the simulated Net F/T
+            // numbers them (its F/T sequence), in N and N m in the sensor's frame.
+            let samples: Vec<serde_json::Value> = sim
+                .ft_samples()
+                .iter()
+                .map(|s| {
+                    ft_sequence = ft_sequence.wrapping_add(1);
+                    let w = sim.sensor_wrench(s);
+                    let (f, t) = (w.force_n, w.torque_n_m);
+                    serde_json::json!([ft_sequence, f.x, f.y, f.z, t.x, t.y, t.z])
+                })
+                .collect();
+            state["netft"] = serde_json::json!(samples);
+        }
         if let (Some(w), None) = (record.as_mut(), &record_error)
-            && let Err(e) = writeln!(w, "{}", served_state(sim)).and_then(|()| w.flush())
+            && let Err(e) = writeln!(w, "{state}").and_then(|()| w.flush())
         {
             record_error = Some(e.to_string());
         }
     };
+    if let Some(n) = server.netft_ports() {
+        eprintln!(
+            "xtask: ur3-sim: a simulated Net F/T on the flange: RDT on UDP {}, its calibration on http://{}:{}/netftapi2.xml",
+            n.rdt, args.host, n.http
+        );
+    }
     println!("listening on {}", args.host);
     std::io::stdout().flush().map_err(|e| e.to_string())?;
     let result = server.run_observed(

@@ -7,6 +7,7 @@
 //! | [`kinematics`] | [`UrKinematics`]: UR's standard DH for the CB3 UR3 and the UR3e, forward kinematics of the flange and a tool, every closed-form inverse solution (up to eight) and the one nearest a seed, the geometric Jacobian, typed singularity errors |
 //! | [`dynamics`] | [`UrDynamics`]: `M`, `C`, `G` of (57) from UR's masses and centres of mass, cylinder inertias, armature; [`UrArm`] as `Robot<6, 6>` |
 //! | [`planar`] | [`PlanarUr3`]: the arm as a `Robot<6, 2>` in the hole's section plane ([`SectionPlane`]), the tools of 5.2.1 ([`Tool`]) |
+//! | [`force`] | [`ForceSource`]: the hardware loop's contact force, from RTDE's `actual_TCP_force` ([`RtdeForce`]), an external ATI Net F/T ([`NetFtForce`]) or the simulated sensor ([`SimulatedForce`]), compensated, tared, time-stamped |
 //! | [`payload`] | [`SensorMount`] (`T_R^F`), [`Payload`]: the tool's weight and the sensor's offsets identified from static poses and compensated out of the F/T reading |
 //! | [`servo`] | [`Servoj`]: a model of the UR controller's servoj; [`Ur3Plant`]: the UR3 as msp-plant's world robot with its own servo |
 //! | [`world`] | [`ur3_world_at`]: msp-plant's world around the UR3 |
@@ -41,6 +42,7 @@
 
 pub mod dynamics;
 pub mod experiment;
+pub mod force;
 pub mod kinematics;
 pub mod payload;
 pub mod planar;
@@ -50,6 +52,9 @@ pub mod world;
 
 pub use dynamics::{ARMATURE_KG_M2, Axis, LinkInertia, ModelError, UrArm, UrDynamics};
 pub use experiment::{Experiment, Frames};
+pub use force::{
+    ArmReading, ForceError, ForceReading, ForceSource, NetFtForce, RtdeForce, SimulatedForce,
+};
 pub use kinematics::{DhJoint, Joints, KinematicsError, Singularity, UrKinematics};
 pub use payload::{Payload, PayloadError, SensorMount, Wrench};
 pub use planar::{ELBOW_UP_SEED_RAD, PlanarUr3, SectionPlane, Tool};

@@ -334,3 +334,62 @@ fn settings_out_of_range_and_a_servo_of_another_period_are_refused_by_name() {
     let e = SimUr3::new(w, SimConfig::new(Generation::Cb3)).unwrap_err();
     assert!(e.to_string().contains("world.dt_s"), "{e}");
 }
+
+#[test]
+fn the_external_sensor_reads_the_contact_and_the_payload_that_compensation_removes() {
+    // The F/T sensor at 1 kHz, as the scenario rows read it.
+    let mut c = quiet();
+    c.sensors.force_torque.rate_hz = Some(1000.0);
+    let world = ur3_world_at(
+        &c,
+        PlanarUr3::paper(),
+        ServojConfig::e_series(),
+        Vector2::new(-0.05, 0.0),
+    )
+    .unwrap();
+    let mut s = SimUr3::new(world, SimConfig::new(Generation::ESeries).running()).unwrap();
+    s.run_script(&ServoScript::e_series().text().unwrap())
+        .unwrap();
+    let arm = *s.world().robot().arm();
+    let x = s.world().truth().x_end;
+    // 25 mm beside the mouth's centre and 60 mm on: onto the workpiece's face.
+    let into = arm
+        .posture(&(x + Vector2::new(0.06, 0.025)), &s.world().truth().q)
+        .unwrap();
+    // Pressed onto the workpiece's face: a force of some newtons.
+    let mut k = 0;
+    while s.world().truth().contact_force.norm() < 3.0 && k < 5_000 {
+        k += 1;
+        cycle(&mut s, k, command::SERVO, &into);
+    }
+    let samples = s.ft_samples().to_vec();
+    // A 1 kHz sensor takes two samples in an e-Series' 2 ms period.
+    assert_eq!(samples.len(), 2, "{samples:?}");
+    let config = *s.config();
+    for sample in &samples {
+        let reading = s.sensor_wrench(sample);
+        // The payload's weight and offsets are in the reading, and compensation removes them.
+        let (_, task) = config
+            .sensor
+            .contact_force(&arm, &config.payload, &sample.q, &reading)
+            .unwrap();
+        assert!(
+            (task - sample.f_e).norm() < 1e-9,
+            "{task} vs {}",
+            sample.f_e
+        );
+        assert!(sample.f_e.norm() > 1.0);
+        assert!(
+            (reading.force_n.z - sample.f_e.norm()).abs() > 1.0,
+            "the weight is read too"
+        );
+        // The contact acts at the tool end: its torque about the sensor is the lever's.
+        let sensor = config.sensor.sensor_in_base(&arm, &sample.q).unwrap();
+        let r = sensor.rotation().to_rotation_matrix();
+        let g = nalgebra::Vector3::from(arm.dynamics().gravity_m_s2());
+        let contact = config.payload.compensate(&reading, &r, &g);
+        let lever =
+            r.inverse() * (arm.tool_pose(&sample.q).translation.vector - sensor.translation());
+        assert!((contact.torque_n_m - lever.cross(&contact.force_n)).norm() < 1e-9);
+    }
+}

@@ -26,6 +26,7 @@ const TIMEOUT: Duration = Duration::from_secs(5);
 fn sim(generation: Generation, start: SimConfig) -> SimUr3 {
     let mut c = WorldConfig::default();
     c.sensors.camera.enabled = false;
+    c.sensors.force_torque.rate_hz = Some(1000.0);
     c.dt_s = 5e-5;
     let servo = match generation {
         Generation::Cb3 => ServojConfig::cb3(),
@@ -48,6 +49,7 @@ fn serve(sim: SimUr3, pacing: Pacing) -> Running {
             host: LOCALHOST,
             ports: Ports::ephemeral(),
             pacing,
+            netft: None,
         },
     )
     .unwrap();
@@ -239,4 +241,67 @@ fn a_client_that_drops_mid_motion_has_the_arm_stopped_within_the_watchdog_time()
     );
     assert!(server.stats().published > 15);
     assert_eq!(server.stats().dropped, 0);
+}
+
+#[test]
+fn the_simulated_net_ft_streams_the_flange_sensor_with_its_calibration() {
+    let mut server = SimServer::bind(
+        sim(
+            Generation::ESeries,
+            SimConfig::new(Generation::ESeries).running(),
+        ),
+        ServerConfig {
+            host: LOCALHOST,
+            ports: Ports::ephemeral(),
+            pacing: Pacing::RealTime,
+            netft: Some(msp_ur3::sim::server::NetFtPorts { rdt: 0, http: 0 }),
+        },
+    )
+    .unwrap();
+    let ports = server.netft_ports().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    let handle = std::thread::spawn(move || {
+        server.run(&flag, &mut |_| {}).unwrap();
+        server
+    });
+    let mut client = msp_netft::NetFt::connect(
+        LOCALHOST,
+        msp_netft::NetFtConfig {
+            rdt_port: ports.rdt,
+            http_port: ports.http,
+            timeout: Duration::from_millis(500),
+        },
+    )
+    .unwrap();
+    assert_eq!(client.calibration(), &msp_ur3::sim::server::SIM_CALIBRATION);
+    let config = SimConfig::new(Generation::ESeries);
+    let arm = PlanarUr3::paper();
+    let q = sim(Generation::ESeries, config).world().truth().q;
+    let mut last = 0;
+    for _ in 0..200 {
+        let s = client.read().unwrap();
+        assert!(s.healthy());
+        assert!(s.record.ft_sequence > last);
+        last = s.record.ft_sequence;
+        // No contact: compensated, the reading is the sensor's noise only (0.05 N).
+        let w = msp_ur3::Wrench {
+            force_n: nalgebra::Vector3::new(s.wrench[0], s.wrench[1], s.wrench[2]),
+            torque_n_m: nalgebra::Vector3::new(s.wrench[3], s.wrench[4], s.wrench[5]),
+        };
+        let (base, _) = config
+            .sensor
+            .contact_force(&arm, &config.payload, &q, &w)
+            .unwrap();
+        assert!(base.norm() < 0.3, "{base}");
+        assert!(
+            w.force_n.norm() > 3.0,
+            "the tool's weight is in the raw reading"
+        );
+    }
+    assert_eq!(client.lost(), 0);
+    stop.store(true, Ordering::Relaxed);
+    let server = handle.join().unwrap();
+    // 200 samples of a 1 kHz sensor: 100 periods of 2 ms at least.
+    assert!(server.sim().periods() >= 99, "{}", server.sim().periods());
 }

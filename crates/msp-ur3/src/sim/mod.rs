@@ -36,7 +36,22 @@ use msp_types::{Command, Robot, SensorFrame};
 use nalgebra::Vector2;
 
 use crate::dynamics::ModelError;
+use crate::payload::{Payload, SensorMount, Wrench};
 use crate::servo::Ur3Plant;
+
+/// One F/T sample the world's sensor took during a period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FtSample {
+    /// When it was measured, s (simulated time).
+    pub t_s: f64,
+    /// The contact force on the tool in the section plane, N.
+    pub f_e: Vector2<f64>,
+    /// The joints when it was read.
+    pub q: crate::Joints,
+}
+
+/// At most this many F/T samples are kept per period (a 1 kHz sensor takes 8 in a CB3's).
+const FT_SAMPLES_PER_PERIOD: usize = 64;
 
 /// The controller generations the simulator answers as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -90,7 +105,22 @@ pub struct SimConfig {
     pub start_mode: RobotMode,
     /// The speed slider, 0 to 1.
     pub speed_scaling: f64,
+    /// Where the external F/T sensor sits on the flange (the simulated Net F/T's frame).
+    pub sensor: SensorMount,
+    /// What hangs below that sensor: the simulated Net F/T reads its weight and offsets
+    /// besides the contact, which a client compensates ([`crate::Payload::compensate`]).
+    pub payload: Payload,
 }
+
+/// The payload the simulated external sensor carries by default: a 0.35 kg tool holder
+/// and peg, its centre of mass 60 mm out along the tool, with offsets of a few newtons (a
+/// real sensor's are of that order before its bias is set). Stated values, not the paper's.
+pub const SIM_PAYLOAD: Payload = Payload {
+    mass_kg: 0.35,
+    com_m: [0.0, 0.0, 0.06],
+    force_offset_n: [0.8, -1.1, 2.4],
+    torque_offset_n_m: [0.02, -0.015, 0.004],
+};
 
 impl SimConfig {
     /// A controller of `generation`, powered off, the slider at 100 %.
@@ -101,6 +131,8 @@ impl SimConfig {
             stop_deceleration_rad_s2: 10.0,
             start_mode: RobotMode::PowerOff,
             speed_scaling: 1.0,
+            sensor: crate::Frames::paper().sensor,
+            payload: SIM_PAYLOAD,
         }
     }
 
@@ -239,6 +271,7 @@ pub struct SimUr3 {
     x_c: Vector2<f64>,
     periods: u64,
     protective_stops: u64,
+    ft: Vec<FtSample>,
 }
 
 impl SimUr3 {
@@ -307,6 +340,7 @@ impl SimUr3 {
             outputs: Registers::default(),
             periods: 0,
             protective_stops: 0,
+            ft: Vec::with_capacity(FT_SAMPLES_PER_PERIOD),
         })
     }
 
@@ -446,8 +480,17 @@ impl SimUr3 {
             }
         }
         let command = Command::Position(self.x_c);
+        self.ft.clear();
         for _ in 0..self.steps_per_period {
+            let last = self.frame.t_force;
             self.frame = self.world.step(&command)?;
+            if self.frame.t_force != last && self.ft.len() < FT_SAMPLES_PER_PERIOD {
+                self.ft.push(FtSample {
+                    t_s: self.frame.t_force,
+                    f_e: self.frame.f_e,
+                    q: self.frame.q,
+                });
+            }
         }
         self.periods += 1;
         let force = self.world.truth().contact_force.norm();
@@ -467,6 +510,33 @@ impl SimUr3 {
         if !mode.allows_motion() {
             self.program_playing = false;
             self.stop(self.config.stop_deceleration_rad_s2, None);
+        }
+    }
+
+    /// The F/T samples the world's sensor took in the last period, oldest first.
+    pub fn ft_samples(&self) -> &[FtSample] {
+        &self.ft
+    }
+
+    /// What an external F/T sensor on the flange ([`SimConfig::sensor`]) reads for `sample`,
+    /// in its own frame: the contact force on the tool, its torque about the sensor's origin
+    /// (the contact acts at the tool end), and the payload's weight and offsets
+    /// ([`SimConfig::payload`]).
+    pub fn sensor_wrench(&self, sample: &FtSample) -> Wrench {
+        let arm = self.world.robot().arm();
+        let Ok(sensor) = self.config.sensor.sensor_in_base(arm, &sample.q) else {
+            return Wrench::default();
+        };
+        let r = sensor.rotation().to_rotation_matrix();
+        let force_base = arm.plane().vector_to_base(&sample.f_e);
+        let tip = arm.tool_pose(&sample.q).translation.vector;
+        let f = r.inverse() * force_base;
+        let lever = r.inverse() * (tip - sensor.translation());
+        let g = nalgebra::Vector3::from(arm.dynamics().gravity_m_s2());
+        let weight = self.config.payload.expected(&r, &g);
+        Wrench {
+            force_n: f + weight.force_n,
+            torque_n_m: lever.cross(&f) + weight.torque_n_m,
         }
     }
 

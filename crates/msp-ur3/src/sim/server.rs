@@ -64,6 +64,34 @@ impl Ports {
     }
 }
 
+/// The simulated Net F/T's ports: RDT on UDP, the calibration page on HTTP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NetFtPorts {
+    /// The RDT port (a real sensor's: 49152).
+    pub rdt: u16,
+    /// The web server's port (a real sensor's: 80, which needs privileges to bind; 8080
+    /// here by default).
+    pub http: u16,
+}
+
+impl Default for NetFtPorts {
+    fn default() -> Self {
+        Self {
+            rdt: msp_netft::rdt::PORT,
+            http: 8080,
+        }
+    }
+}
+
+/// The simulated Net F/T's calibration: one million counts per newton and per newton-metre
+/// (an ATI Mini45's), in N and N m.
+pub const SIM_CALIBRATION: msp_netft::Calibration = msp_netft::Calibration {
+    counts_per_force: 1_000_000.0,
+    counts_per_torque: 1_000_000.0,
+    force_unit: msp_netft::calibration::ForceUnit::Newton,
+    torque_unit: msp_netft::calibration::TorqueUnit::NewtonMetre,
+};
+
 /// Where and how the simulator serves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ServerConfig {
@@ -73,6 +101,8 @@ pub struct ServerConfig {
     pub ports: Ports,
     /// Real time or lock-step.
     pub pacing: Pacing,
+    /// A simulated Net F/T on the flange, served on these ports (none by default).
+    pub netft: Option<NetFtPorts>,
 }
 
 impl Default for ServerConfig {
@@ -81,6 +111,7 @@ impl Default for ServerConfig {
             host: IpAddr::V4(Ipv4Addr::LOCALHOST),
             ports: Ports::default(),
             pacing: Pacing::RealTime,
+            netft: None,
         }
     }
 }
@@ -107,6 +138,19 @@ enum Waiting {
     Closed,
 }
 
+/// Whether an I/O error is the peer going away (a reset or a broken pipe), not a fault.
+fn is_disconnect(kind: ErrorKind) -> bool {
+    matches!(
+        kind,
+        ErrorKind::ConnectionReset | ErrorKind::ConnectionAborted | ErrorKind::BrokenPipe
+    )
+}
+
+/// Whether an RTDE error is the peer going away.
+fn rtde_disconnect(e: &msp_rtde::RtdeError) -> bool {
+    matches!(e, msp_rtde::RtdeError::Io(io) if is_disconnect(io.kind()))
+}
+
 /// Peeks whether a whole RTDE package (its size from the header) has arrived.
 fn package_waiting(stream: &TcpStream, buf: &mut [u8]) -> std::io::Result<Waiting> {
     match stream.peek(&mut buf[..3]) {
@@ -126,6 +170,7 @@ fn package_waiting(stream: &TcpStream, buf: &mut [u8]) -> std::io::Result<Waitin
             })
         }
         Err(e) if e.kind() == ErrorKind::WouldBlock => Ok(Waiting::Nothing),
+        Err(e) if is_disconnect(e.kind()) => Ok(Waiting::Closed),
         Err(e) => Err(e),
     }
 }
@@ -187,6 +232,7 @@ pub struct SimServer {
     peek: Vec<u8>,
     cycles_due: u64,
     stats: ServerStats,
+    netft: Option<msp_netft::NetFtSim>,
 }
 
 impl std::fmt::Debug for SimServer {
@@ -216,6 +262,15 @@ impl SimServer {
             bind(config.ports.dashboard)?,
             bind(config.ports.script)?,
         ];
+        let netft = match config.netft {
+            Some(p) => Some(msp_netft::NetFtSim::bind(
+                config.host,
+                p.rdt,
+                p.http,
+                SIM_CALIBRATION,
+            )?),
+            None => None,
+        };
         Ok(Self {
             sim,
             config,
@@ -226,6 +281,7 @@ impl SimServer {
             peek: vec![0; 1 << 16],
             cycles_due: 0,
             stats: ServerStats::default(),
+            netft,
         })
     }
 
@@ -237,6 +293,19 @@ impl SimServer {
             dashboard: port(&self.listeners[1]),
             script: port(&self.listeners[2]),
         }
+    }
+
+    /// The simulated Net F/T's RDT and web ports, when it serves one.
+    pub fn netft_ports(&self) -> Option<NetFtPorts> {
+        self.netft.as_ref().map(|n| {
+            let (rdt, http) = n.ports();
+            NetFtPorts { rdt, http }
+        })
+    }
+
+    /// The simulated Net F/T, when it serves one (to inject a fault, say).
+    pub fn netft_mut(&mut self) -> Option<&mut msp_netft::NetFtSim> {
+        self.netft.as_mut()
     }
 
     /// The controller.
@@ -331,10 +400,14 @@ impl SimServer {
             Pacing::RealTime => true,
             Pacing::LockStep => self.cycles_due > 0,
         };
+        if let Some(n) = self.netft.as_mut() {
+            n.poll();
+        }
         if step {
             self.cycles_due = self.cycles_due.saturating_sub(1);
             self.sim.advance()?;
             on_period(&self.sim);
+            self.publish_ft(log);
         }
         self.publish(step, log);
         Ok(step)
@@ -396,6 +469,7 @@ impl SimServer {
                     Ok(Waiting::Package) => match c.session.handle(sim) {
                         Ok(true) => {}
                         Ok(false) => break Ok(false),
+                        Err(e) if rtde_disconnect(&e) => break Ok(false),
                         Err(e) => break Err(e.to_string()),
                     },
                     Err(e) => break Err(e.to_string()),
@@ -418,6 +492,20 @@ impl SimServer {
         });
         self.stats.dropped += dropped;
         self.cycles_due += cycles;
+    }
+
+    /// The period's F/T samples through the simulated Net F/T, in the sensor's frame.
+    fn publish_ft(&mut self, log: &mut dyn FnMut(&str)) {
+        let Some(n) = self.netft.as_mut() else {
+            return;
+        };
+        for s in self.sim.ft_samples() {
+            let w = self.sim.sensor_wrench(s);
+            let (f, t) = (w.force_n, w.torque_n_m);
+            if let Err(e) = n.publish(&[f.x, f.y, f.z, t.x, t.y, t.z]) {
+                log(&format!("netft: {e}"));
+            }
+        }
     }
 
     fn publish(&mut self, stepped: bool, log: &mut dyn FnMut(&str)) {
@@ -451,6 +539,10 @@ impl SimServer {
                     c.published += 1;
                     published += 1;
                     true
+                }
+                Err(e) if rtde_disconnect(&e) => {
+                    log(&format!("rtde: {} disconnected", c.peer));
+                    false
                 }
                 Err(e) => {
                     log(&format!("rtde: {} dropped: {e}", c.peer));
