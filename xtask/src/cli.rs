@@ -25,6 +25,8 @@ tasks:
   merge             join shards' runs.jsonl into one report
   convergence       compare two runs of one matrix at two plant steps
   ur3-sim           a simulated UR3 controller (RTDE, dashboard, script port) on loopback
+  ur3               the MSP insertion on a UR3 controller (real or simulated); a dry run
+                    unless --enable-motion; --replay a recorded run offline
 ";
 
 /// `cargo xtask test --help`.
@@ -125,12 +127,67 @@ usage: cargo xtask ur3-sim [OPTIONS]
                          49152, its calibration page on HTTP 8080
   --netft-rdt-port P     the Net F/T's RDT port (implies --netft)
   --netft-http-port P    the Net F/T's web port (implies --netft)
+  --camera-port P        also serve the world's camera as the project's camera stream
+                         (UDP; the hardware loop's stand-in for a depth camera)
   --record FILE          write each period's served state (timestamp, actual_q,
                          actual_TCP_pose, actual_TCP_force, modes) to FILE as JSON lines
   --rtde-port P          (default 30004)
   --dashboard-port P     (default 29999)
   --script-port P        (default 30002)
 ";
+
+/// `cargo xtask ur3 --help`.
+pub const UR3_USAGE: &str = "\
+usage: cargo xtask ur3 --host HOST [OPTIONS]
+       cargo xtask ur3 --replay FILE [--robot R] [--seed N]
+
+  the MSP insertion of workpiece 1 on the UR3 controller at HOST (a real arm, URSim, or
+  `cargo xtask ur3-sim`): each cycle it reads the arm over RTDE and the contact force, runs
+  the strategy behind the safety layer, and servoes the command through the project's
+  control script. A dry run unless --enable-motion: it connects, reads, plans and prints,
+  and sends nothing. Every cycle is recorded (default target/msp-ur3/last-run.jsonl).
+
+  --host IP              the controller's address
+  --robot cb3|e-series   the robot (default cb3; must match the controller's software)
+  --enable-motion        move the arm (only while the controller says it is running
+                         normally at 100 % speed)
+  --bring-up             with --enable-motion: power on and release the brakes first
+  --force rtde|netft     the contact force: RTDE's actual_TCP_force (default; a CB3 only
+                         estimates it from motor currents) or an ATI Net F/T at HOST
+  --netft-rdt-port P     the Net F/T's RDT port (default 49152)
+  --netft-http-port P    the Net F/T's web port (default 80; ur3-sim serves 8080)
+  --camera-port P        the project's camera stream at HOST (ur3-sim --camera-port)
+  --seed N               the run's seed (the strategy's particles; default 0)
+  --dry-run-s S          how long a dry run reads and plans (default 1)
+  --record FILE          where the cycles are written
+  --replay FILE          replay a recorded run through the strategy offline and compare
+                         each command with the recorded one (no connection)
+";
+
+/// What `cargo xtask ur3` does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ur3Args {
+    /// The controller's address (`None` only for a replay).
+    pub host: Option<std::net::IpAddr>,
+    /// An e-Series instead of a CB3.
+    pub e_series: bool,
+    /// Move the arm.
+    pub enable_motion: bool,
+    /// Power on and release the brakes first.
+    pub bring_up: bool,
+    /// The Net F/T's ports instead of RTDE's force.
+    pub netft: Option<[u16; 2]>,
+    /// The camera stream's port.
+    pub camera: Option<u16>,
+    /// The run's seed.
+    pub seed: u64,
+    /// How long a dry run reads, s.
+    pub dry_run_s: f64,
+    /// Where the cycles are written.
+    pub record: Option<PathBuf>,
+    /// A record to replay instead of connecting.
+    pub replay: Option<PathBuf>,
+}
 
 /// What `cargo xtask ur3-sim` serves.
 #[derive(Debug, Clone, PartialEq)]
@@ -151,6 +208,8 @@ pub struct Ur3SimArgs {
     pub record: Option<PathBuf>,
     /// A simulated Net F/T's RDT and web ports.
     pub netft: Option<[u16; 2]>,
+    /// The camera stream's port.
+    pub camera: Option<u16>,
 }
 
 impl Default for Ur3SimArgs {
@@ -164,6 +223,7 @@ impl Default for Ur3SimArgs {
             ports: [30_004, 29_999, 30_002],
             record: None,
             netft: None,
+            camera: None,
         }
     }
 }
@@ -209,6 +269,8 @@ pub enum Task {
     },
     /// `cargo xtask ur3-sim ...`.
     Ur3Sim(Ur3SimArgs),
+    /// `cargo xtask ur3 ...`.
+    Ur3(Ur3Args),
     /// `cargo xtask convergence COARSE FINE`.
     Convergence {
         /// The matrix at the chosen step.
@@ -411,7 +473,110 @@ pub fn parse_with_env(
             }
         }
         "ur3-sim" => ur3_sim(&mut p).map(|a| a.map_or(Task::Help(UR3_SIM_USAGE), Task::Ur3Sim)),
+        "ur3" => ur3(&mut p).map(|a| a.map_or(Task::Help(UR3_USAGE), Task::Ur3)),
         other => Err(format!("unknown task `{other}`\n\n{USAGE}")),
+    }
+}
+
+/// A port number of `flag`.
+fn port_of(v: OsString, flag: &str) -> Result<u16, String> {
+    let s = text(v, flag)?;
+    s.parse::<u16>()
+        .map_err(|_| format!("{flag} expects a port (0 to 65535), got `{s}`"))
+}
+
+/// The robot of `--robot`: `true` for an e-Series.
+fn robot_of(v: OsString, usage: &str) -> Result<bool, String> {
+    match text(v, "--robot")?.as_str() {
+        "cb3" => Ok(false),
+        "e-series" => Ok(true),
+        other => Err(format!(
+            "--robot expects cb3 or e-series, got `{other}`\n\n{usage}"
+        )),
+    }
+}
+
+/// The options of `ur3` (`None` for `--help`).
+fn ur3(p: &mut lexopt::Parser) -> Result<Option<Ur3Args>, String> {
+    let e = |err: lexopt::Error| err.to_string();
+    let mut a = Ur3Args {
+        host: None,
+        e_series: false,
+        enable_motion: false,
+        bring_up: false,
+        netft: None,
+        camera: None,
+        seed: 0,
+        dry_run_s: 1.0,
+        record: None,
+        replay: None,
+    };
+    let mut netft = false;
+    let mut netft_ports = [49_152, 80];
+    while let Some(arg) = p.next().map_err(e)? {
+        match arg {
+            Long("help") | Short('h') => return Ok(None),
+            Long("host") => {
+                let s = text(p.value().map_err(e)?, "--host")?;
+                a.host = Some(
+                    s.parse()
+                        .map_err(|_| format!("--host expects an IP address, got `{s}`"))?,
+                );
+            }
+            Long("robot") => a.e_series = robot_of(p.value().map_err(e)?, UR3_USAGE)?,
+            Long("enable-motion") => a.enable_motion = true,
+            Long("bring-up") => a.bring_up = true,
+            Long("force") => {
+                netft = match text(p.value().map_err(e)?, "--force")?.as_str() {
+                    "rtde" => false,
+                    "netft" => true,
+                    other => {
+                        return Err(format!(
+                            "--force expects rtde or netft, got `{other}`\n\n{UR3_USAGE}"
+                        ));
+                    }
+                };
+            }
+            Long("netft-rdt-port") => {
+                netft_ports[0] = port_of(p.value().map_err(e)?, "--netft-rdt-port")?;
+            }
+            Long("netft-http-port") => {
+                netft_ports[1] = port_of(p.value().map_err(e)?, "--netft-http-port")?;
+            }
+            Long("camera-port") => {
+                a.camera = Some(port_of(p.value().map_err(e)?, "--camera-port")?)
+            }
+            Long("seed") => {
+                let s = text(p.value().map_err(e)?, "--seed")?;
+                a.seed = s
+                    .parse()
+                    .map_err(|_| format!("--seed expects a whole number, got `{s}`"))?;
+            }
+            Long("dry-run-s") => {
+                let s = text(p.value().map_err(e)?, "--dry-run-s")?;
+                a.dry_run_s = s
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite() && *v > 0.0)
+                    .ok_or_else(|| format!("--dry-run-s expects a positive number, got `{s}`"))?;
+            }
+            Long("record") => a.record = Some(PathBuf::from(p.value().map_err(e)?)),
+            Long("replay") => a.replay = Some(PathBuf::from(p.value().map_err(e)?)),
+            other => return Err(unexpected(other, UR3_USAGE)),
+        }
+    }
+    if netft {
+        a.netft = Some(netft_ports);
+    }
+    match (&a.host, &a.replay) {
+        (None, None) => Err(format!("ur3 needs --host (or --replay)\n\n{UR3_USAGE}")),
+        (Some(_), Some(_)) => Err(format!(
+            "--host and --replay: a replay connects to nothing; give one\n\n{UR3_USAGE}"
+        )),
+        _ if a.bring_up && !a.enable_motion => Err(format!(
+            "--bring-up powers the arm for motion: it needs --enable-motion\n\n{UR3_USAGE}"
+        )),
+        _ => Ok(Some(a)),
     }
 }
 
@@ -458,6 +623,7 @@ fn ur3_sim(p: &mut lexopt::Parser) -> Result<Option<Ur3SimArgs>, String> {
             }
             Long("script-port") => a.ports[2] = port(p.value().map_err(e)?, "--script-port")?,
             Long("record") => a.record = Some(PathBuf::from(p.value().map_err(e)?)),
+            Long("camera-port") => a.camera = Some(port(p.value().map_err(e)?, "--camera-port")?),
             Long("netft") => {
                 a.netft.get_or_insert([49_152, 8_080]);
             }
@@ -547,6 +713,7 @@ mod tests {
             ("merge", MERGE_USAGE),
             ("convergence", CONVERGENCE_USAGE),
             ("ur3-sim", UR3_SIM_USAGE),
+            ("ur3", UR3_USAGE),
         ] {
             assert_eq!(
                 parse_str(&format!("{task} --help")),
@@ -626,8 +793,55 @@ mod tests {
             "--netft",
             "--netft-rdt-port",
             "--netft-http-port",
+            "--camera-port",
         ] {
             assert!(UR3_SIM_USAGE.contains(flag), "{flag}");
+        }
+    }
+
+    #[test]
+    fn ur3_options_parse_and_contradictions_are_refused() {
+        let Task::Ur3(a) = parse_str(
+            "ur3 --host 10.0.0.5 --robot e-series --enable-motion --bring-up --force netft \
+             --netft-http-port 8080 --camera-port 50000 --seed 4 --dry-run-s 0.5 --record r.jsonl",
+        )
+        .unwrap() else {
+            panic!()
+        };
+        assert_eq!(a.host.unwrap().to_string(), "10.0.0.5");
+        assert!(a.e_series && a.enable_motion && a.bring_up);
+        assert_eq!(a.netft, Some([49_152, 8_080]));
+        assert_eq!((a.camera, a.seed, a.dry_run_s), (Some(50_000), 4, 0.5));
+        let Task::Ur3(a) = parse_str("ur3 --replay r.jsonl").unwrap() else {
+            panic!()
+        };
+        assert_eq!((a.host, a.replay), (None, Some(PathBuf::from("r.jsonl"))));
+        for (args, named) in [
+            ("ur3", "--host"),
+            ("ur3 --host 127.0.0.1 --replay r.jsonl", "--replay"),
+            ("ur3 --host 127.0.0.1 --bring-up", "--enable-motion"),
+            ("ur3 --host 127.0.0.1 --force strain", "--force"),
+            ("ur3 --host 127.0.0.1 --dry-run-s -1", "--dry-run-s"),
+            ("ur3 --host x", "--host"),
+        ] {
+            let e = parse_str(args).unwrap_err();
+            assert!(e.contains(named), "{args}: {e}");
+        }
+        for flag in [
+            "--host",
+            "--robot",
+            "--enable-motion",
+            "--bring-up",
+            "--force",
+            "--netft-rdt-port",
+            "--netft-http-port",
+            "--camera-port",
+            "--seed",
+            "--dry-run-s",
+            "--record",
+            "--replay",
+        ] {
+            assert!(UR3_USAGE.contains(flag), "{flag}");
         }
     }
 

@@ -9,6 +9,7 @@
 //! cargo xtask merge           join sharded scenario runs into one report
 //! cargo xtask convergence     compare a matrix at two plant steps
 //! cargo xtask ur3-sim         a simulated UR3 controller on loopback
+//! cargo xtask ur3 --host H    the MSP insertion on a UR3 controller (a dry run by default)
 //! ```
 
 mod bench;
@@ -36,6 +37,7 @@ fn main() -> ExitCode {
         Task::Merge { out, inputs } => scenarios::merge(out, &inputs, &root()),
         Task::Convergence { coarse, fine } => scenarios::convergence(&coarse, &fine),
         Task::Ur3Sim(args) => ur3::ur3_sim(&args),
+        Task::Ur3(args) => ur3::ur3(&args, &root()),
     });
     match result {
         Ok(()) => ExitCode::SUCCESS,

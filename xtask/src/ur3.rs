@@ -1,4 +1,5 @@
-//! `cargo xtask ur3-sim`: the simulated UR3 controller on its ports until a signal.
+//! `cargo xtask ur3-sim`: the simulated UR3 controller on its ports until a signal;
+//! `cargo xtask ur3`: the hardware loop against a controller, or a recorded run replayed.
 
 use std::io::Write;
 use std::sync::atomic::Ordering;
@@ -11,7 +12,7 @@ use msp_scenario::link::{sim_spec, simulated_controller};
 use msp_ur3::sim::server::{NetFtPorts, Pacing, Ports, ServerConfig, SimServer};
 use msp_ur3::sim::{Generation, SimConfig};
 
-use crate::cli::Ur3SimArgs;
+use crate::cli::{Ur3Args, Ur3SimArgs};
 
 /// Serves until SIGINT or SIGTERM.
 pub fn ur3_sim(args: &Ur3SimArgs) -> Result<(), String> {
@@ -41,6 +42,7 @@ pub fn ur3_sim(args: &Ur3SimArgs) -> Result<(), String> {
             Pacing::RealTime
         },
         netft: args.netft.map(|[rdt, http]| NetFtPorts { rdt, http }),
+        camera: args.camera,
     };
     let mut server = SimServer::bind(sim, server_config)
         .map_err(|e| format!("cannot bind {}: {e}", args.host))?;
@@ -92,6 +94,11 @@ pub fn ur3_sim(args: &Ur3SimArgs) -> Result<(), String> {
             n.rdt, args.host, n.http
         );
     }
+    if let Some(port) = server.camera_port() {
+        eprintln!(
+            "xtask: ur3-sim: the camera's features on UDP {port} (the project's camera stream)"
+        );
+    }
     println!("listening on {}", args.host);
     std::io::stdout().flush().map_err(|e| e.to_string())?;
     let result = server.run_observed(
@@ -137,4 +144,104 @@ fn served_state(sim: &SimUr3) -> serde_json::Value {
         "safety_mode": get("safety_mode", FieldType::Int32),
         "runtime_state": get("runtime_state", FieldType::Uint32),
     })
+}
+
+/// `cargo xtask ur3`: the hardware loop (a dry run unless `--enable-motion`), or a replay.
+pub fn ur3(args: &Ur3Args, root: &std::path::Path) -> Result<(), String> {
+    use msp_scenario::link::hardware::{ForceChoice, HardwareConfig, run_hardware};
+    let robot = if args.e_series {
+        RobotKind::Ur3e
+    } else {
+        RobotKind::Ur3Cb3
+    };
+    let spec = sim_spec(robot, args.seed);
+    if let Some(path) = &args.replay {
+        let file =
+            std::fs::File::open(path).map_err(|e| format!("--replay {}: {e}", path.display()))?;
+        let r = msp_scenario::link::record::replay(&spec, std::io::BufReader::new(file))
+            .map_err(|e| format!("--replay {}: {e}", path.display()))?;
+        println!(
+            "replayed {}: {} cycles, {} strategy steps; largest command difference {:.3e} m, {} decisions differ; last decision {:?}",
+            path.display(),
+            r.cycles,
+            r.stepped,
+            r.max_command_deviation_m,
+            r.decision_mismatches,
+            r.decision
+        );
+        return Ok(());
+    }
+    let Some(host) = args.host else {
+        return Err("ur3 needs --host".into());
+    };
+    let sim = SimConfig::new(if args.e_series {
+        Generation::ESeries
+    } else {
+        Generation::Cb3
+    });
+    let config = HardwareConfig {
+        force: match args.netft {
+            Some([rdt_port, http_port]) => ForceChoice::NetFt {
+                rdt_port,
+                http_port,
+                // The cell's calibration: the simulated controller's values; on a real arm,
+                // the mount and the payload identified for it (msp_ur3::Payload::identify).
+                mount: sim.sensor,
+                payload: sim.payload,
+            },
+            None => ForceChoice::Rtde,
+        },
+        camera_port: args.camera,
+        enable_motion: args.enable_motion,
+        bring_up: args.bring_up,
+        dry_run_s: args.dry_run_s,
+        ..HardwareConfig::dry_run(host)
+    };
+    let path = args
+        .record
+        .clone()
+        .unwrap_or_else(|| root.join("target/msp-ur3/last-run.jsonl"));
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let file =
+        std::fs::File::create(&path).map_err(|e| format!("--record {}: {e}", path.display()))?;
+    let mut record = std::io::BufWriter::new(file);
+    eprintln!(
+        "xtask: ur3 at {host} as a {robot:?}, {}; cycles recorded to {}",
+        if args.enable_motion {
+            "MOTION ENABLED"
+        } else {
+            "dry run (nothing moves)"
+        },
+        path.display()
+    );
+    let outcome = run_hardware(&spec, &config, &mut record, &mut |line| {
+        eprintln!("ur3: {line}")
+    })
+    .map_err(|e| format!("ur3: {e} (the cycles so far are in {})", path.display()))?;
+    record.flush().map_err(|e| e.to_string())?;
+    println!(
+        "{}: {} cycles, {} strategy steps in {:.3} s; decision {:?}{}; tool end ({:.4}, {:.4}) m, target ({:.4}, {:.4}) m; peak force {:.2} N; packages every {:.0} us on average (at most {:.0}), computed in at most {:.0} us{}",
+        if outcome.moved { "run" } else { "dry run" },
+        outcome.cycles,
+        outcome.stepped,
+        outcome.duration_s,
+        outcome.decision,
+        outcome
+            .time_to_finish_s
+            .map_or(String::new(), |t| format!(" after {t:.3} s")),
+        outcome.final_x_end[0],
+        outcome.final_x_end[1],
+        outcome.final_target[0],
+        outcome.final_target[1],
+        outcome.peak_force_n,
+        outcome.interval_mean_us,
+        outcome.interval_max_us,
+        outcome.compute_max_us,
+        outcome
+            .safe_stop
+            .map_or(String::new(), |s| format!("; safety layer stopped: {s}")),
+    );
+    Ok(())
 }

@@ -203,17 +203,17 @@ impl NetFt {
         })
     }
 
-    /// The newest record: every one already queued is read and the last returned; with none
-    /// queued, waits for the next as [`NetFt::read`].
+    /// The newest record already queued, without waiting (`None` when none is queued);
+    /// the older ones queued are read and dropped.
     ///
     /// # Errors
-    /// As [`NetFt::read`].
-    pub fn latest(&mut self) -> Result<Sample> {
-        let mut newest = self.read()?;
+    /// As [`NetFt::read`], but for a silent sensor, which is `Ok(None)`.
+    pub fn poll_latest(&mut self) -> Result<Option<Sample>> {
         self.socket.set_nonblocking(true)?;
+        let mut newest = None;
         let drained = loop {
             match self.read() {
-                Ok(s) => newest = s,
+                Ok(s) => newest = Some(s),
                 // Nothing more queued.
                 Err(NetFtError::Silent { .. }) => break Ok(()),
                 Err(e) => break Err(e),
@@ -221,6 +221,23 @@ impl NetFt {
         };
         self.socket.set_nonblocking(false)?;
         drained.map(|()| newest)
+    }
+
+    /// The newest record: every one already queued is read and the last returned; with none
+    /// queued, waits for the next as [`NetFt::read`].
+    ///
+    /// # Errors
+    /// As [`NetFt::read`].
+    pub fn latest(&mut self) -> Result<Sample> {
+        match self.poll_latest()? {
+            Some(s) => Ok(s),
+            None => self.read(),
+        }
+    }
+
+    /// How long a read waits before the sensor counts as silent.
+    pub fn timeout(&self) -> Duration {
+        self.timeout
     }
 }
 

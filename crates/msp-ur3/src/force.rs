@@ -152,6 +152,7 @@ pub struct NetFtForce {
     mount: SensorMount,
     payload: Payload,
     tare: Vector3<f64>,
+    last: Option<msp_netft::Sample>,
 }
 
 impl NetFtForce {
@@ -169,6 +170,7 @@ impl NetFtForce {
             mount,
             payload,
             tare: Vector3::zeros(),
+            last: None,
         }
     }
 
@@ -177,9 +179,23 @@ impl NetFtForce {
         &self.client
     }
 
-    /// The newest sample, compensated, in the base frame, with its arrival.
+    /// The newest sample, compensated, in the base frame, with its arrival. The newest is
+    /// the last one read when none is queued (a sample is the sensor's state until the next),
+    /// unless it is older than the client's timeout: then the sensor is silent. Before the
+    /// first sample, it waits for one up to that timeout.
     fn compensated(&mut self, arm: &ArmReading) -> Result<(Vector3<f64>, Instant), ForceError> {
-        let s = self.client.latest()?;
+        if let Some(s) = self.client.poll_latest()? {
+            self.last = Some(s);
+        }
+        let s = match self.last {
+            Some(s) if s.received.elapsed() > self.client.timeout() => {
+                return Err(ForceError::Sensor(msp_netft::NetFtError::Silent {
+                    timeout_ms: self.client.timeout().as_millis() as u64,
+                }));
+            }
+            Some(s) => s,
+            None => *self.last.insert(self.client.read()?),
+        };
         if !s.healthy() {
             return Err(ForceError::Fault {
                 status: s.record.status,

@@ -10,6 +10,7 @@
 //! | [`force`] | [`ForceSource`]: the hardware loop's contact force, from RTDE's `actual_TCP_force` ([`RtdeForce`]), an external ATI Net F/T ([`NetFtForce`]) or the simulated sensor ([`SimulatedForce`]), compensated, tared, time-stamped |
 //! | [`payload`] | [`SensorMount`] (`T_R^F`), [`Payload`]: the tool's weight and the sensor's offsets identified from static poses and compensated out of the F/T reading |
 //! | [`servo`] | [`Servoj`]: a model of the UR controller's servoj; [`Ur3Plant`]: the UR3 as msp-plant's world robot with its own servo |
+//! | [`vision`] | [`VisionSource`]: the hardware loop's camera reading; [`CameraStream`], the project's stand-in stream of a simulated camera's features over UDP |
 //! | [`world`] | [`ur3_world_at`]: msp-plant's world around the UR3 |
 //! | [`sim`] | [`sim::SimUr3`]: a simulated UR3 controller around that world (RTDE's fields, the dashboard, the project's control script emulated), served on TCP by [`sim::server::SimServer`] in real time or lock-step |
 //!
@@ -48,6 +49,7 @@ pub mod payload;
 pub mod planar;
 pub mod servo;
 pub mod sim;
+pub mod vision;
 pub mod world;
 
 pub use dynamics::{ARMATURE_KG_M2, Axis, LinkInertia, ModelError, UrArm, UrDynamics};
@@ -59,10 +61,14 @@ pub use kinematics::{DhJoint, Joints, KinematicsError, Singularity, UrKinematics
 pub use payload::{Payload, PayloadError, SensorMount, Wrench};
 pub use planar::{ELBOW_UP_SEED_RAD, PlanarUr3, SectionPlane, Tool};
 pub use servo::{Servoj, ServojConfig, Ur3Plant};
+pub use vision::{CameraStream, NoCamera, VisionError, VisionSource};
 pub use world::{SetupError, ur3_world_at};
 
 /// The RTDE crate the simulated controller serves with, for a user who drives it.
 pub use msp_rtde as rtde;
+
+/// The Net F/T crate of the external sensor.
+pub use msp_netft as netft;
 
 /// The README's example, run as a doctest.
 #[cfg(doctest)]

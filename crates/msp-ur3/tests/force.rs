@@ -126,15 +126,22 @@ fn an_external_sensor_s_reading_becomes_the_contact_force_in_the_base_frame() {
         assert!((r.base_n - plane.vector_to_base(&f_e)).norm() < 1e-5);
         assert!(r.skew_s.abs() < 1.0);
     }
-    // A fault in the status word, then a silent sensor.
+    // With nothing new queued, the last sample stands for the sensor's state.
+    let again = f.read(&arm).unwrap();
+    assert!((again.task_n - Vector2::new(0.5, 2.0)).norm() < 1e-5);
+    // A fault in the status word holds until a healthy sample comes.
     sensor.set_status(0x4000_0000);
     publish(&mut sensor, &s, Vector2::zeros());
-    assert!(matches!(
-        f.read(&arm),
-        Err(ForceError::Fault {
-            status: 0x4000_0000
-        })
-    ));
+    for _ in 0..2 {
+        assert!(matches!(
+            f.read(&arm),
+            Err(ForceError::Fault {
+                status: 0x4000_0000
+            })
+        ));
+    }
+    // Nothing for longer than the client's timeout: the sensor is silent.
+    std::thread::sleep(Duration::from_millis(350));
     let e = f.read(&arm).unwrap_err();
     assert!(
         matches!(e, ForceError::Sensor(NetFtError::Silent { .. })),

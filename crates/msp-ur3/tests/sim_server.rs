@@ -50,6 +50,7 @@ fn serve(sim: SimUr3, pacing: Pacing) -> Running {
             ports: Ports::ephemeral(),
             pacing,
             netft: None,
+            camera: None,
         },
     )
     .unwrap();
@@ -132,6 +133,9 @@ fn servo_run(ports: Ports, cycles: usize) -> (Vec<f64>, Joints) {
         c.send_inputs(&recipe, &v).unwrap();
     }
     assert!(goal.is_some(), "the script never ran");
+    // One more package: the server has taken the last inputs and stepped, and steps no
+    // more (nothing else is sent), so its state at the end is fixed.
+    c.receive(&mut out).unwrap();
     (timestamps, joints(&out[1]))
 }
 
@@ -158,7 +162,12 @@ fn in_lock_step_each_client_cycle_is_one_period_and_the_trace_repeats() {
         assert_eq!(x, start);
         traces.push((timestamps, q, server.sim().world().truth().x_end));
     }
-    assert_eq!(traces[0], traces[1], "lock-step traces are deterministic");
+    assert_eq!(traces[0].0, traces[1].0, "the same timestamps");
+    assert_eq!(
+        (traces[0].1, traces[0].2),
+        (traces[1].1, traces[1].2),
+        "lock-step traces are deterministic"
+    );
     // It moved the 5 mm (within the servo's settling after 1.2 s).
     let (_, _, x_end) = traces[0];
     let start_x = {
@@ -255,6 +264,7 @@ fn the_simulated_net_ft_streams_the_flange_sensor_with_its_calibration() {
             ports: Ports::ephemeral(),
             pacing: Pacing::RealTime,
             netft: Some(msp_ur3::sim::server::NetFtPorts { rdt: 0, http: 0 }),
+            camera: None,
         },
     )
     .unwrap();

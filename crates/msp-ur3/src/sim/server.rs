@@ -103,6 +103,9 @@ pub struct ServerConfig {
     pub pacing: Pacing,
     /// A simulated Net F/T on the flange, served on these ports (none by default).
     pub netft: Option<NetFtPorts>,
+    /// The world's camera as the project's camera stream ([`crate::vision`]) on this UDP
+    /// port (none by default).
+    pub camera: Option<u16>,
 }
 
 impl Default for ServerConfig {
@@ -112,6 +115,7 @@ impl Default for ServerConfig {
             ports: Ports::default(),
             pacing: Pacing::RealTime,
             netft: None,
+            camera: None,
         }
     }
 }
@@ -129,6 +133,15 @@ pub struct ServerStats {
     pub late_periods: u64,
     /// The latest start of a period after its due time, s (real time only).
     pub worst_lateness_s: f64,
+}
+
+/// Faults a test injects into a running server from another thread.
+#[derive(Debug, Default)]
+pub struct FaultSwitches {
+    /// Close every RTDE connection at the next period (a cable pulled), then clear.
+    pub drop_rtde: AtomicBool,
+    /// The simulated Net F/T stops sending (a sensor gone silent) while set.
+    pub silence_netft: AtomicBool,
 }
 
 /// Whether a whole package waits on a stream.
@@ -233,7 +246,20 @@ pub struct SimServer {
     cycles_due: u64,
     stats: ServerStats,
     netft: Option<msp_netft::NetFtSim>,
+    camera: Option<Camera>,
+    faults: std::sync::Arc<FaultSwitches>,
 }
+
+/// The camera stream's socket and its subscribers.
+#[derive(Debug)]
+struct Camera {
+    socket: std::net::UdpSocket,
+    subscribers: Vec<SocketAddr>,
+    sequence: u32,
+}
+
+/// At most this many camera subscribers are kept (the oldest goes first).
+const MAX_CAMERA_SUBSCRIBERS: usize = 8;
 
 impl std::fmt::Debug for SimServer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -271,6 +297,18 @@ impl SimServer {
             )?),
             None => None,
         };
+        let camera = match config.camera {
+            Some(port) => {
+                let socket = std::net::UdpSocket::bind(SocketAddr::new(config.host, port))?;
+                socket.set_nonblocking(true)?;
+                Some(Camera {
+                    socket,
+                    subscribers: Vec::new(),
+                    sequence: 0,
+                })
+            }
+            None => None,
+        };
         Ok(Self {
             sim,
             config,
@@ -282,6 +320,8 @@ impl SimServer {
             cycles_due: 0,
             stats: ServerStats::default(),
             netft,
+            camera,
+            faults: std::sync::Arc::default(),
         })
     }
 
@@ -301,6 +341,19 @@ impl SimServer {
             let (rdt, http) = n.ports();
             NetFtPorts { rdt, http }
         })
+    }
+
+    /// The switches that inject faults into this server while it runs.
+    pub fn faults(&self) -> std::sync::Arc<FaultSwitches> {
+        std::sync::Arc::clone(&self.faults)
+    }
+
+    /// The camera stream's UDP port, when it serves one.
+    pub fn camera_port(&self) -> Option<u16> {
+        self.camera
+            .as_ref()
+            .and_then(|c| c.socket.local_addr().ok())
+            .map(|a| a.port())
     }
 
     /// The simulated Net F/T, when it serves one (to inject a fault, say).
@@ -392,6 +445,12 @@ impl SimServer {
         log: &mut dyn FnMut(&str),
         on_period: &mut dyn FnMut(&SimUr3),
     ) -> Result<bool, SimError> {
+        if self.faults.drop_rtde.swap(false, Ordering::Relaxed) {
+            for c in self.rtde.drain(..) {
+                log(&format!("rtde: {} dropped (injected)", c.peer));
+                let _ = c.session.stream().shutdown(std::net::Shutdown::Both);
+            }
+        }
         self.accept(log);
         self.serve_dashboards(log);
         self.serve_scripts(self.config.pacing == Pacing::LockStep, log);
@@ -408,6 +467,7 @@ impl SimServer {
             self.sim.advance()?;
             on_period(&self.sim);
             self.publish_ft(log);
+            self.publish_camera(log);
         }
         self.publish(step, log);
         Ok(step)
@@ -494,11 +554,37 @@ impl SimServer {
         self.cycles_due += cycles;
     }
 
+    /// The camera's held reading to every subscriber (new subscribers taken first).
+    fn publish_camera(&mut self, log: &mut dyn FnMut(&str)) {
+        let Some(c) = self.camera.as_mut() else {
+            return;
+        };
+        let mut buf = [0u8; 16];
+        while let Ok((n, from)) = c.socket.recv_from(&mut buf) {
+            if &buf[..n] == crate::vision::SUBSCRIBE && !c.subscribers.contains(&from) {
+                if c.subscribers.len() == MAX_CAMERA_SUBSCRIBERS {
+                    c.subscribers.remove(0);
+                }
+                log(&format!("camera: {from} subscribed"));
+                c.subscribers.push(from);
+            }
+        }
+        c.sequence = c.sequence.wrapping_add(1);
+        let datagram = crate::vision::encode(c.sequence, self.sim.frame().vision.as_ref());
+        for to in &c.subscribers {
+            // UDP: a subscriber gone away is not an error the sender sees reliably.
+            let _ = c.socket.send_to(&datagram, to);
+        }
+    }
+
     /// The period's F/T samples through the simulated Net F/T, in the sensor's frame.
     fn publish_ft(&mut self, log: &mut dyn FnMut(&str)) {
         let Some(n) = self.netft.as_mut() else {
             return;
         };
+        if self.faults.silence_netft.load(Ordering::Relaxed) {
+            return;
+        }
         for s in self.sim.ft_samples() {
             let w = self.sim.sensor_wrench(s);
             let (f, t) = (w.force_n, w.torque_n_m);

@@ -1,6 +1,11 @@
 //! The UR3 link beside the scenario runner: the simulated UR3 controller built from a run's
 //! spec, so a client driving it over RTDE meets the same world (workpiece, moving platform,
-//! sensors, seed) as the scenario run in pure simulation.
+//! sensors, seed) as the scenario run in pure simulation; and the hardware loop
+//! ([`hardware`]), which runs a run's strategy against a UR3 controller, real or simulated,
+//! recording every cycle so a run can be replayed offline ([`record`]).
+
+pub mod hardware;
+pub mod record;
 
 use msp_ur3::sim::{Generation, SimConfig, SimUr3};
 
