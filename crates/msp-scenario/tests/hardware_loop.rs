@@ -229,7 +229,11 @@ fn a_dry_run_reads_and_plans_and_moves_nothing() {
     assert!(!outcome.moved);
     assert!(outcome.first_command.is_some());
     assert!(outcome.stepped >= 90, "{}", outcome.stepped);
-    assert!(records(&record).iter().all(|r| r.command == "none"));
+    assert!(
+        records(&record)
+            .iter()
+            .all(|r| r.command == msp_scenario::link::record::Sent::None)
+    );
     // Powered off, never sent a script: the arm stood still.
     assert!(!server.sim().script_running());
     assert!((server.sim().world().truth().q - start).abs().max() < 1e-9);
@@ -351,4 +355,29 @@ fn the_external_net_ft_on_the_flange_drives_the_insertion_too() {
     let peak = hw.iter().map(|r| r.frame.f_e.norm()).fold(0.0, f64::max);
     assert!(peak > 2.0, "{peak}");
     assert!(hw.iter().all(|r| r.force_skew_s.abs() < 0.05));
+}
+
+#[test]
+fn an_emergency_stop_a_protective_stop_and_the_slider_end_the_run_typed_with_the_arm_at_rest() {
+    use msp_ur3::rtde::{MotionBlocked, SafetyMode};
+    for (code, speed) in [
+        (SafetyMode::RobotEmergencyStop.code(), None),
+        (SafetyMode::ProtectiveStop.code(), None),
+        (0, Some(500)),
+    ] {
+        let (e, server) = fault_mid_insertion(false, move |f| {
+            if let Some(s) = speed {
+                f.speed_permille.store(s, Ordering::Relaxed);
+            } else {
+                f.safety_mode.store(code, Ordering::Relaxed);
+            }
+        });
+        match (&e, speed) {
+            (LinkError::Motion(MotionBlocked::SpeedScaled(s)), Some(_)) => assert_eq!(*s, 0.5),
+            (LinkError::Motion(MotionBlocked::Safety(m)), None) => assert_eq!(m.code(), code),
+            _ => panic!("{e}"),
+        }
+        assert!(!server.sim().script_running(), "{e}");
+        assert!(at_rest(&server), "{e}: {}", server.sim().world().truth().qd);
+    }
 }

@@ -40,7 +40,7 @@ use msp_ur3::{
 };
 use nalgebra::Vector2;
 
-use super::record::CycleRecord;
+use super::record::{CycleRecord, Sent};
 use crate::build::{RunController, build_ur3, world_config};
 use crate::error::ScenarioError;
 use crate::spec::{RobotKind, RunSpec};
@@ -355,9 +355,10 @@ impl Loop<'_> {
         Ok((frame, force.skew_s))
     }
 
+    /// One JSON line, written straight to the record (nothing allocated per cycle).
     fn write(&mut self, r: &CycleRecord) -> Result<(), LinkError> {
-        let line = serde_json::to_string(r).map_err(|e| LinkError::Record(e.into()))?;
-        writeln!(self.record, "{line}").map_err(LinkError::Record)
+        serde_json::to_writer(&mut *self.record, r).map_err(|e| LinkError::Record(e.into()))?;
+        self.record.write_all(b"\n").map_err(LinkError::Record)
     }
 
     fn finish(mut self) -> HardwareOutcome {
@@ -545,7 +546,7 @@ fn dry_run(
             stepped: true,
             x_c: Some([x_c[0], x_c[1]]),
             q_target: None,
-            command: "none".into(),
+            command: Sent::None,
             decision: controller.decision(),
             robot_mode: p.modes.robot.code(),
             safety_mode: p.modes.safety.code(),
@@ -641,7 +642,7 @@ fn servo_run(
             stepped: false,
             x_c: None,
             q_target: None,
-            command: "hold".into(),
+            command: Sent::Hold,
             decision: None,
             robot_mode: p.modes.robot.code(),
             safety_mode: p.modes.safety.code(),
@@ -700,7 +701,7 @@ fn servo_run(
             stepped: true,
             x_c: Some([x_c[0], x_c[1]]),
             q_target: (!finished).then(|| target.into()),
-            command: if finished { "stop" } else { "servo" }.into(),
+            command: if finished { Sent::Stop } else { Sent::Servo },
             decision,
             robot_mode: p.modes.robot.code(),
             safety_mode: p.modes.safety.code(),

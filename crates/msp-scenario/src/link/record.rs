@@ -10,6 +10,20 @@ use serde::{Deserialize, Serialize};
 use super::hardware::{LinkError, guarded_controller};
 use crate::spec::RunSpec;
 
+/// What the loop sent in a cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sent {
+    /// Nothing (a dry run).
+    None,
+    /// Hold: no new target (the handshake).
+    Hold,
+    /// A joint target.
+    Servo,
+    /// Stop the arm and end the script.
+    Stop,
+}
+
 /// One cycle of a hardware run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CycleRecord {
@@ -23,8 +37,8 @@ pub struct CycleRecord {
     pub x_c: Option<[f64; 2]>,
     /// The joint target sent (when servoing).
     pub q_target: Option<[f64; 6]>,
-    /// What was sent: `hold`, `servo`, `stop`, or `none` (a dry run sends nothing).
-    pub command: String,
+    /// What was sent.
+    pub command: Sent,
     /// The strategy's decision after the step.
     pub decision: Option<Decision>,
     /// `robot_mode`.

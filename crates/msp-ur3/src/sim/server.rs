@@ -136,12 +136,36 @@ pub struct ServerStats {
 }
 
 /// Faults a test injects into a running server from another thread.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct FaultSwitches {
     /// Close every RTDE connection at the next period (a cable pulled), then clear.
     pub drop_rtde: AtomicBool,
     /// The simulated Net F/T stops sending (a sensor gone silent) while set.
     pub silence_netft: AtomicBool,
+    /// A `safety_mode` code to enter at the next period (a protective or emergency stop),
+    /// then cleared; 0 for none.
+    pub safety_mode: std::sync::atomic::AtomicI32,
+    /// A speed slider to set at the next period, in thousandths, then cleared; `u32::MAX`
+    /// for none.
+    pub speed_permille: std::sync::atomic::AtomicU32,
+}
+
+impl FaultSwitches {
+    /// No fault thrown.
+    pub fn new() -> Self {
+        Self {
+            drop_rtde: AtomicBool::new(false),
+            silence_netft: AtomicBool::new(false),
+            safety_mode: std::sync::atomic::AtomicI32::new(0),
+            speed_permille: std::sync::atomic::AtomicU32::new(u32::MAX),
+        }
+    }
+}
+
+impl Default for FaultSwitches {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 /// Whether a whole package waits on a stream.
@@ -450,6 +474,16 @@ impl SimServer {
                 log(&format!("rtde: {} dropped (injected)", c.peer));
                 let _ = c.session.stream().shutdown(std::net::Shutdown::Both);
             }
+        }
+        let mode = self.faults.safety_mode.swap(0, Ordering::Relaxed);
+        if mode != 0 {
+            let mode = msp_rtde::SafetyMode::from_code(mode);
+            log(&format!("safety: {} (injected)", mode.dashboard_name()));
+            self.sim.set_safety_mode(mode);
+        }
+        let speed = self.faults.speed_permille.swap(u32::MAX, Ordering::Relaxed);
+        if speed != u32::MAX {
+            self.sim.set_speed_scaling(f64::from(speed) / 1000.0);
         }
         self.accept(log);
         self.serve_dashboards(log);
