@@ -154,6 +154,7 @@ usage: cargo xtask ur3 --host HOST [OPTIONS]
   --bring-up             with --enable-motion: power on and release the brakes first
   --force rtde|netft     the contact force: RTDE's actual_TCP_force (default; a CB3 only
                          estimates it from motor currents) or an ATI Net F/T at HOST
+  --netft-host IP        the Net F/T's address (default: HOST)
   --netft-rdt-port P     the Net F/T's RDT port (default 49152)
   --netft-http-port P    the Net F/T's web port (default 80; ur3-sim serves 8080)
   --camera-port P        the project's camera stream at HOST (ur3-sim --camera-port)
@@ -177,6 +178,8 @@ pub struct Ur3Args {
     pub bring_up: bool,
     /// The Net F/T's ports instead of RTDE's force.
     pub netft: Option<[u16; 2]>,
+    /// The Net F/T's address, when not the controller's.
+    pub netft_host: Option<std::net::IpAddr>,
     /// The camera stream's port.
     pub camera: Option<u16>,
     /// The run's seed.
@@ -505,6 +508,7 @@ fn ur3(p: &mut lexopt::Parser) -> Result<Option<Ur3Args>, String> {
         enable_motion: false,
         bring_up: false,
         netft: None,
+        netft_host: None,
         camera: None,
         seed: 0,
         dry_run_s: 1.0,
@@ -536,6 +540,13 @@ fn ur3(p: &mut lexopt::Parser) -> Result<Option<Ur3Args>, String> {
                         ));
                     }
                 };
+            }
+            Long("netft-host") => {
+                let s = text(p.value().map_err(e)?, "--netft-host")?;
+                a.netft_host = Some(
+                    s.parse()
+                        .map_err(|_| format!("--netft-host expects an IP address, got `{s}`"))?,
+                );
             }
             Long("netft-rdt-port") => {
                 netft_ports[0] = port_of(p.value().map_err(e)?, "--netft-rdt-port")?;
@@ -803,7 +814,8 @@ mod tests {
     fn ur3_options_parse_and_contradictions_are_refused() {
         let Task::Ur3(a) = parse_str(
             "ur3 --host 10.0.0.5 --robot e-series --enable-motion --bring-up --force netft \
-             --netft-http-port 8080 --camera-port 50000 --seed 4 --dry-run-s 0.5 --record r.jsonl",
+             --netft-host 10.0.0.9 --netft-http-port 8080 --camera-port 50000 --seed 4 \
+             --dry-run-s 0.5 --record r.jsonl",
         )
         .unwrap() else {
             panic!()
@@ -811,6 +823,7 @@ mod tests {
         assert_eq!(a.host.unwrap().to_string(), "10.0.0.5");
         assert!(a.e_series && a.enable_motion && a.bring_up);
         assert_eq!(a.netft, Some([49_152, 8_080]));
+        assert_eq!(a.netft_host.unwrap().to_string(), "10.0.0.9");
         assert_eq!((a.camera, a.seed, a.dry_run_s), (Some(50_000), 4, 0.5));
         let Task::Ur3(a) = parse_str("ur3 --replay r.jsonl").unwrap() else {
             panic!()
@@ -833,6 +846,7 @@ mod tests {
             "--enable-motion",
             "--bring-up",
             "--force",
+            "--netft-host",
             "--netft-rdt-port",
             "--netft-http-port",
             "--camera-port",

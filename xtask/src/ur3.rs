@@ -182,6 +182,7 @@ pub fn ur3(args: &Ur3Args, root: &std::path::Path) -> Result<(), String> {
     let config = HardwareConfig {
         force: match args.netft {
             Some([rdt_port, http_port]) => ForceChoice::NetFt {
+                host: args.netft_host,
                 rdt_port,
                 http_port,
                 // The cell's calibration: the simulated controller's values; on a real arm,

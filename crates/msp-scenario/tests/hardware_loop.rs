@@ -52,6 +52,7 @@ fn serve_with(sim: SimUr3, pacing: Pacing, netft: bool) -> Running {
     let p = server.ports();
     let force = match server.netft_ports() {
         Some(n) => ForceChoice::NetFt {
+            host: None,
             rdt_port: n.rdt,
             http_port: n.http,
             mount: sim_config.sensor,

@@ -52,6 +52,9 @@ pub enum ForceChoice {
     Rtde,
     /// An ATI Net F/T on the flange.
     NetFt {
+        /// Its address (`None`: the controller's; in a real cell the sensor's box has an
+        /// address of its own).
+        host: Option<IpAddr>,
         /// Its RDT port (49152).
         rdt_port: u16,
         /// Its web server's port (80 on a real sensor).
@@ -408,13 +411,14 @@ pub fn run_hardware(
     let force: Box<dyn ForceSource> = match config.force {
         ForceChoice::Rtde => Box::new(RtdeForce::new(*arm.plane())),
         ForceChoice::NetFt {
+            host,
             rdt_port,
             http_port,
             mount,
             payload,
         } => {
             let netft = NetFt::connect(
-                config.host,
+                host.unwrap_or(config.host),
                 NetFtConfig {
                     rdt_port,
                     http_port,
