@@ -34,7 +34,7 @@ const CRITERION_ARGS: [&str; 7] = [
 const PARTICLE_GROUPS: [&str; 2] = ["estimate/update/", "msp/cycle/"];
 
 /// Criterion ids every full run must produce.
-const REQUIRED: [&str; 20] = [
+const REQUIRED: [&str; 23] = [
     "evidence/combine/2",
     "evidence/combine/10",
     "estimate/update/exact/256",
@@ -53,6 +53,9 @@ const REQUIRED: [&str; 20] = [
     "ur3/jacobian",
     "ur3/dynamics",
     "ur3/plant_100_steps",
+    "ur3/sim_period",
+    "rtde/decode_58",
+    "rtde/encode_58",
     "matrix/quick",
     "matrix/default",
 ];

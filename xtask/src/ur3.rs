@@ -223,7 +223,7 @@ pub fn ur3(args: &Ur3Args, root: &std::path::Path) -> Result<(), String> {
     .map_err(|e| format!("ur3: {e} (the cycles so far are in {})", path.display()))?;
     record.flush().map_err(|e| e.to_string())?;
     println!(
-        "{}: {} cycles, {} strategy steps in {:.3} s; decision {:?}{}; tool end ({:.4}, {:.4}) m, target ({:.4}, {:.4}) m; peak force {:.2} N; packages every {:.0} us on average (at most {:.0}), computed in at most {:.0} us{}",
+        "{}: {} cycles, {} strategy steps in {:.3} s; decision {:?}{}; tool end ({:.4}, {:.4}) m, target ({:.4}, {:.4}) m; peak force {:.2} N; packages every {:.0} us on average (at most {:.0}), computed in {:.0} us on average (at most {:.0}){}",
         if outcome.moved { "run" } else { "dry run" },
         outcome.cycles,
         outcome.stepped,
@@ -239,6 +239,7 @@ pub fn ur3(args: &Ur3Args, root: &std::path::Path) -> Result<(), String> {
         outcome.peak_force_n,
         outcome.interval_mean_us,
         outcome.interval_max_us,
+        outcome.compute_mean_us,
         outcome.compute_max_us,
         outcome
             .safe_stop

@@ -174,11 +174,12 @@ fn insertion(robot: RobotKind, pacing: Pacing) {
     let t_sim = finish.expect("the pure simulation finishes");
     let t_hw = outcome.time_to_finish_s.unwrap();
     eprintln!(
-        "{robot:?} {pacing:?}: first step at t = {t0:.3} s; finish {t_hw:.3} s through the link, {t_sim:.3} s in pure simulation; tool end within {:.3} mm; {} cycles, interval mean {:.0} us, max {:.0} us, compute max {:.0} us",
+        "{robot:?} {pacing:?}: first step at t = {t0:.3} s; finish {t_hw:.3} s through the link, {t_sim:.3} s in pure simulation; tool end within {:.3} mm; {} cycles, interval mean {:.0} us, max {:.0} us, compute mean {:.0} us, max {:.0} us",
         dev * 1e3,
         outcome.cycles,
         outcome.interval_mean_us,
         outcome.interval_max_us,
+        outcome.compute_mean_us,
         outcome.compute_max_us
     );
     // The stated tolerance. Lock-step: simulated time depends only on the client, so the

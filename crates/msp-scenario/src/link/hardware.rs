@@ -142,6 +142,9 @@ pub struct HardwareOutcome {
     pub interval_mean_us: f64,
     /// The largest wall time between packages, us.
     pub interval_max_us: f64,
+    /// The mean wall time from a package's arrival to the command's send, us (the strategy's
+    /// step, the force and camera reads, the record's line).
+    pub compute_mean_us: f64,
     /// The largest wall time from a package's arrival to the command's send, us.
     pub compute_max_us: f64,
     /// The safety layer's stop, if it stopped the strategy.
@@ -306,6 +309,7 @@ struct Loop<'a> {
     interval_sum_us: f64,
     intervals: u64,
     last_interval_us: f64,
+    compute_sum_us: f64,
 }
 
 impl Loop<'_> {
@@ -367,6 +371,9 @@ impl Loop<'_> {
     fn finish(mut self) -> HardwareOutcome {
         if self.intervals > 0 {
             self.outcome.interval_mean_us = self.interval_sum_us / self.intervals as f64;
+        }
+        if self.outcome.stepped > 0 {
+            self.outcome.compute_mean_us = self.compute_sum_us / self.outcome.stepped as f64;
         }
         let _ = self.record.flush();
         let _ = self.client.pause();
@@ -471,6 +478,7 @@ pub fn run_hardware(
             peak_force_n: 0.0,
             interval_mean_us: 0.0,
             interval_max_us: 0.0,
+            compute_mean_us: 0.0,
             compute_max_us: 0.0,
             safe_stop: None,
             first_command: None,
@@ -478,6 +486,7 @@ pub fn run_hardware(
         interval_sum_us: 0.0,
         intervals: 0,
         last_interval_us: 0.0,
+        compute_sum_us: 0.0,
     };
     match inputs {
         None => dry_run(&mut l, &mut controller, config, log)?,
@@ -544,6 +553,7 @@ fn dry_run(
         l.outcome.stepped += 1;
         let compute_us = p.received.elapsed().as_secs_f64() * 1e6;
         l.outcome.compute_max_us = l.outcome.compute_max_us.max(compute_us);
+        l.compute_sum_us += compute_us;
         let r = CycleRecord {
             cycle: l.cycle,
             frame,
@@ -699,6 +709,7 @@ fn servo_run(
         l.client.send_inputs(recipe, &v)?;
         let compute_us = p.received.elapsed().as_secs_f64() * 1e6;
         l.outcome.compute_max_us = l.outcome.compute_max_us.max(compute_us);
+        l.compute_sum_us += compute_us;
         let r = CycleRecord {
             cycle: l.cycle,
             frame,
