@@ -362,6 +362,32 @@ impl Loop<'_> {
         Ok((frame, force.skew_s))
     }
 
+    /// A cycle's record with package `p`'s modes and timing, its `frame` and force `skew`,
+    /// and `command` sent; not stepped (the caller fills in a step's fields).
+    fn cycle_record(
+        &self,
+        p: &Package,
+        frame: SensorFrame<6, 2>,
+        skew: f64,
+        command: Sent,
+    ) -> CycleRecord {
+        CycleRecord {
+            cycle: self.cycle,
+            frame,
+            stepped: false,
+            x_c: None,
+            q_target: None,
+            command,
+            decision: None,
+            robot_mode: p.modes.robot.code(),
+            safety_mode: p.modes.safety.code(),
+            script_state: script_code(p.script),
+            force_skew_s: skew,
+            interval_us: self.last_interval_us,
+            compute_us: p.received.elapsed().as_secs_f64() * 1e6,
+        }
+    }
+
     /// One JSON line, written straight to the record (nothing allocated per cycle).
     fn write(&mut self, r: &CycleRecord) -> Result<(), LinkError> {
         serde_json::to_writer(&mut *self.record, r).map_err(|e| LinkError::Record(e.into()))?;
@@ -555,19 +581,11 @@ fn dry_run(
         l.outcome.compute_max_us = l.outcome.compute_max_us.max(compute_us);
         l.compute_sum_us += compute_us;
         let r = CycleRecord {
-            cycle: l.cycle,
-            frame,
             stepped: true,
             x_c: Some([x_c[0], x_c[1]]),
-            q_target: None,
-            command: Sent::None,
             decision: controller.decision(),
-            robot_mode: p.modes.robot.code(),
-            safety_mode: p.modes.safety.code(),
-            script_state: script_code(p.script),
-            force_skew_s: skew,
-            interval_us: l.last_interval_us,
             compute_us,
+            ..l.cycle_record(&p, frame, skew, Sent::None)
         };
         l.write(&r)?;
         l.cycle += 1;
@@ -650,21 +668,7 @@ fn servo_run(
         let v = inputs.values(ServoCommand::Hold)?;
         l.client.send_inputs(recipe, &v)?;
         let (frame, skew) = l.frame(&p)?;
-        let r = CycleRecord {
-            cycle: l.cycle,
-            frame,
-            stepped: false,
-            x_c: None,
-            q_target: None,
-            command: Sent::Hold,
-            decision: None,
-            robot_mode: p.modes.robot.code(),
-            safety_mode: p.modes.safety.code(),
-            script_state: script_code(p.script),
-            force_skew_s: skew,
-            interval_us: l.last_interval_us,
-            compute_us: p.received.elapsed().as_secs_f64() * 1e6,
-        };
+        let r = l.cycle_record(&p, frame, skew, Sent::Hold);
         l.write(&r)?;
         l.cycle += 1;
         p = l.receive()?;
@@ -710,20 +714,14 @@ fn servo_run(
         let compute_us = p.received.elapsed().as_secs_f64() * 1e6;
         l.outcome.compute_max_us = l.outcome.compute_max_us.max(compute_us);
         l.compute_sum_us += compute_us;
+        let sent = if finished { Sent::Stop } else { Sent::Servo };
         let r = CycleRecord {
-            cycle: l.cycle,
-            frame,
             stepped: true,
             x_c: Some([x_c[0], x_c[1]]),
             q_target: (!finished).then(|| target.into()),
-            command: if finished { Sent::Stop } else { Sent::Servo },
             decision,
-            robot_mode: p.modes.robot.code(),
-            safety_mode: p.modes.safety.code(),
-            script_state: script_code(p.script),
-            force_skew_s: skew,
-            interval_us: l.last_interval_us,
             compute_us,
+            ..l.cycle_record(&p, frame, skew, sent)
         };
         l.write(&r)?;
         l.cycle += 1;

@@ -2,7 +2,7 @@
 //! ([`msp_rtde::fields::OUTPUTS`]) with its type, from the world where the model has a value
 //! and as a constant of the type where it has none.
 
-use msp_rtde::{FieldType, RobotMode, SafetyMode, Value, fields};
+use msp_rtde::{RobotMode, SafetyMode, Value, fields};
 use msp_types::Robot;
 use nalgebra::{Isometry3, Vector2, Vector3};
 
@@ -59,22 +59,6 @@ fn safety_status_bits(mode: SafetyMode) -> u32 {
     (1 << bit) | stopped
 }
 
-/// The zero of type `t`.
-fn zero(t: FieldType) -> Value {
-    match t {
-        FieldType::Bool => Value::Bool(false),
-        FieldType::Uint8 => Value::Uint8(0),
-        FieldType::Uint32 => Value::Uint32(0),
-        FieldType::Uint64 => Value::Uint64(0),
-        FieldType::Int32 => Value::Int32(0),
-        FieldType::Double => Value::Double(0.0),
-        FieldType::Vector3d => Value::Vector3d([0.0; 3]),
-        FieldType::Vector6d => Value::Vector6d([0.0; 6]),
-        FieldType::Vector6Int32 => Value::Vector6Int32([0; 6]),
-        FieldType::Vector6Uint32 => Value::Vector6Uint32([0; 6]),
-    }
-}
-
 /// The value of fixed-name output field `name` (not a register), `None` for a name the
 /// guide does not list.
 pub fn value(sim: &SimUr3, name: &str) -> Option<Value> {
@@ -126,7 +110,7 @@ pub fn value(sim: &SimUr3, name: &str) -> Option<Value> {
         "actual_main_voltage" | "actual_robot_voltage" => Value::Double(48.0),
         "actual_joint_voltage" => Value::Vector6d([48.0; 6]),
         "tool_temperature" => Value::Double(30.0),
-        _ => zero(t),
+        _ => Value::zero(t),
     })
 }
 

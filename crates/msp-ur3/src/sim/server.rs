@@ -240,6 +240,26 @@ fn read_available(
     }
 }
 
+/// How a session ended.
+enum End {
+    /// The client closed or reset the connection.
+    Disconnected,
+    /// An error closed it (counted as dropped).
+    Dropped(String),
+}
+
+/// Logs the end of `peer`'s session and counts a drop; `false`, for `retain_mut`.
+fn ended(peer: SocketAddr, end: End, dropped: &mut u64, log: &mut dyn FnMut(&str)) -> bool {
+    match end {
+        End::Disconnected => log(&format!("rtde: {peer} disconnected")),
+        End::Dropped(e) => {
+            log(&format!("rtde: {peer} dropped: {e}"));
+            *dropped += 1;
+        }
+    }
+    false
+}
+
 struct RtdeClient {
     session: Session<TcpStream>,
     peer: SocketAddr,
@@ -573,15 +593,8 @@ impl SimServer {
             c.data_packages = c.session.data_packages();
             match result {
                 Ok(true) => true,
-                Ok(false) => {
-                    log(&format!("rtde: {} disconnected", c.peer));
-                    false
-                }
-                Err(e) => {
-                    log(&format!("rtde: {} dropped: {e}", c.peer));
-                    dropped += 1;
-                    false
-                }
+                Ok(false) => ended(c.peer, End::Disconnected, &mut dropped, log),
+                Err(e) => ended(c.peer, End::Dropped(e), &mut dropped, log),
             }
         });
         self.stats.dropped += dropped;
@@ -661,14 +674,9 @@ impl SimServer {
                     true
                 }
                 Err(e) if rtde_disconnect(&e) => {
-                    log(&format!("rtde: {} disconnected", c.peer));
-                    false
+                    ended(c.peer, End::Disconnected, &mut dropped, log)
                 }
-                Err(e) => {
-                    log(&format!("rtde: {} dropped: {e}", c.peer));
-                    dropped += 1;
-                    false
-                }
+                Err(e) => ended(c.peer, End::Dropped(e.to_string()), &mut dropped, log),
             }
         });
         self.stats.published += published;
