@@ -34,7 +34,7 @@ const CRITERION_ARGS: [&str; 7] = [
 const PARTICLE_GROUPS: [&str; 2] = ["estimate/update/", "msp/cycle/"];
 
 /// Criterion ids every full run must produce.
-const REQUIRED: [&str; 23] = [
+const REQUIRED: [&str; 24] = [
     "evidence/combine/2",
     "evidence/combine/10",
     "estimate/update/exact/256",
@@ -56,6 +56,7 @@ const REQUIRED: [&str; 23] = [
     "ur3/sim_period",
     "rtde/decode_58",
     "rtde/encode_58",
+    "vision/render",
     "matrix/quick",
     "matrix/default",
 ];

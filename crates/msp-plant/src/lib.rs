@@ -11,6 +11,7 @@
 //! | [`object`] | [`ObjectPose`]: the platform motion `x = A sin(2 pi f t)` plus drift | 5.2.1 |
 //! | [`contact`] | penalty normal force, regularised Coulomb friction | |
 //! | [`sensor`] | encoders, F/T, camera: noise, bias, rate, latency, occlusion | (2), (10) |
+//! | [`depth_camera`] | [`DepthCamera`]: a pinhole depth camera ray-casting the hole in 3D (face, conical wall, floor) and the tool, with distance-dependent noise, grazing losses, flying pixels, and each pixel's surface as ground truth | 5.2 |
 //! | [`world`] | [`World`]: time, integrator, servo, ground truth ([`Truth`]) | (57) |
 //! | [`simulate`](mod@simulate) | [`simulate()`]: the closed loop | |
 //! | [`error`] | [`PlantError`] | |
@@ -47,6 +48,7 @@
 
 pub mod arm;
 pub mod contact;
+pub mod depth_camera;
 pub mod error;
 pub mod object;
 pub mod sensor;
@@ -56,6 +58,9 @@ pub mod world;
 
 pub use arm::{Arm4, ArmConfig, Link, PlanarArm};
 pub use contact::{ActiveContact, Boundary, ContactConfig, ContactSet};
+pub use depth_camera::{
+    DepthCamera, DepthCameraConfig, DepthImage, DepthNoise, HoleScene, Intrinsics, Surface,
+};
 pub use error::{PlantError, Result};
 pub use object::{ObjectConfig, ObjectPose, PlatformMotion};
 pub use sensor::{CameraConfig, EncoderConfig, ForceTorqueConfig, SensorsConfig};
