@@ -29,37 +29,7 @@ use msp_types::RigidTransform;
 use crate::error::{PlantError, Result, positive};
 use crate::workpiece::WorkpieceConfig;
 
-/// A pinhole camera's image size and intrinsics (pixels).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Intrinsics {
-    /// Image width, pixels.
-    pub width: u32,
-    /// Image height, pixels.
-    pub height: u32,
-    /// Focal length along x, pixels.
-    pub fx: f64,
-    /// Focal length along y, pixels.
-    pub fy: f64,
-    /// Principal point x, pixels.
-    pub cx: f64,
-    /// Principal point y, pixels.
-    pub cy: f64,
-}
-
-impl Intrinsics {
-    /// A Kinect v2-like depth camera: 512 x 424 pixels, 70.6 x 60 degrees of view.
-    pub fn kinect_v2() -> Self {
-        Self {
-            width: 512,
-            height: 424,
-            fx: 365.5,
-            fy: 365.5,
-            cx: 255.5,
-            cy: 211.5,
-        }
-    }
-}
+pub use msp_types::Intrinsics;
 
 /// How the depth readings err.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -441,11 +411,7 @@ impl DepthCamera {
         for v in 0..i.height {
             for u in 0..i.width {
                 let k = (v * i.width + u) as usize;
-                let ray_c = Vector3::new(
-                    (f64::from(u) - i.cx) / i.fx,
-                    (f64::from(v) - i.cy) / i.fy,
-                    1.0,
-                );
+                let ray_c = i.ray(u, v);
                 let d = rotation * ray_c.normalize();
                 let (depth, surface) = match self.cast(scene, &o, &d) {
                     Some(h) => {

@@ -19,7 +19,7 @@
 //! With the paper's workpieces the tip and the hole bottom have the same diameter, so the
 //! translated walls meet exactly on the floor and `B` is the centre of the hole bottom.
 
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use msp_types::{HoleFeatures, Wall};
@@ -89,22 +89,9 @@ impl WorkpieceConfig {
 }
 
 /// A half-plane `n . p <= offset` of the object frame, with `n` the unit outward normal (the
-/// force a penetrated boundary exerts on the tool points along `-n`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct HalfPlane {
-    /// Unit outward normal.
-    pub normal: Vector2<f64>,
-    /// Offset: the boundary is `normal . p = offset`.
-    pub offset: f64,
-}
-
-impl HalfPlane {
-    /// Signed distance of `p` outside the half-plane (positive: penetration).
-    #[inline]
-    pub fn outside(&self, p: &Vector2<f64>) -> f64 {
-        self.normal.dot(p) - self.offset
-    }
-}
+/// force a penetrated boundary exerts on the tool points along `-n`): msp-types' boundary of
+/// the reachable region.
+pub use msp_types::Boundary as HalfPlane;
 
 /// The boundaries of the region the tool tip can reach, in the object frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -151,12 +138,6 @@ impl From<Workpiece> for WorkpieceConfig {
     fn from(w: Workpiece) -> Self {
         w.config
     }
-}
-
-fn intersect(p: &HalfPlane, q: &HalfPlane) -> Option<Vector2<f64>> {
-    let m = Matrix2::new(p.normal[0], p.normal[1], q.normal[0], q.normal[1]);
-    m.try_inverse()
-        .map(|inv| inv * Vector2::new(p.offset, q.offset))
 }
 
 impl Workpiece {
@@ -207,57 +188,35 @@ impl Workpiece {
                          bind above its tip (not modelled)",
             });
         }
-        let a = Vector2::new(tilt.cos(), tilt.sin());
-        let l = Vector2::new(-tilt.sin(), tilt.cos());
-        let ey = Vector2::new(0.0, 1.0);
-        let norm = (1.0 + tan_alpha * tan_alpha).sqrt();
-        let n_ab = (a * tan_alpha + l) / norm;
-        let n_cb = (a * tan_alpha - l) / norm;
-        let wall_ab = HalfPlane {
-            normal: n_ab,
-            offset: n_ab.dot(&(l * rt - ey * r)),
-        };
-        let wall_cb = HalfPlane {
-            normal: n_cb,
-            offset: n_cb.dot(&(-l * rt + ey * r)),
-        };
-        let floor = HalfPlane {
-            normal: a,
-            offset: h - r * tilt.sin().abs(),
-        };
-        let mouth = HalfPlane {
-            normal: a,
-            offset: 0.0,
-        };
-        let region = Region {
-            wall_ab,
-            wall_cb,
-            floor,
-            axis: a,
-        };
-        let degenerate = PlantError::ImpossibleWorkpiece {
-            field: "hole_top_diameter_m",
-            value: dt,
-            reason: "the walls are parallel",
-        };
-        let apex = intersect(&wall_ab, &wall_cb).ok_or(degenerate.clone())?;
-        if a.dot(&apex) <= 0.0 {
-            return Err(PlantError::ImpossibleWorkpiece {
-                field: "tool_tip_diameter_m",
-                value: dtool,
-                reason: "the tool tip does not fit into the hole mouth",
-            });
+        let reachable = msp_types::HoleShape {
+            depth_m: h,
+            top_radius_m: rt,
+            bottom_radius_m: rb,
+            tilt_rad: tilt,
+            tool_tip_radius_m: r,
         }
-        let (b, floor_width) = if floor.outside(&apex) <= 1e-12 {
-            (apex, 0.0)
-        } else {
-            let p_ab = intersect(&floor, &wall_ab).ok_or(degenerate.clone())?;
-            let p_cb = intersect(&floor, &wall_cb).ok_or(degenerate.clone())?;
-            ((p_ab + p_cb) * 0.5, (p_ab - p_cb).norm())
+        .reachable()
+        .map_err(|e| match &e {
+            msp_types::Error::OutOfRange { field, .. } if field == "tool_tip_radius_m" => {
+                PlantError::ImpossibleWorkpiece {
+                    field: "tool_tip_diameter_m",
+                    value: dtool,
+                    reason: "the tool tip does not fit into the hole mouth",
+                }
+            }
+            _ => PlantError::ImpossibleWorkpiece {
+                field: "hole_top_diameter_m",
+                value: dt,
+                reason: "the walls are parallel",
+            },
+        })?;
+        let region = Region {
+            wall_ab: reachable.wall_ab,
+            wall_cb: reachable.wall_cb,
+            floor: reachable.floor,
+            axis: reachable.axis,
         };
-        let pa = intersect(&mouth, &wall_ab).ok_or(degenerate.clone())?;
-        let pc = intersect(&mouth, &wall_cb).ok_or(degenerate)?;
-        let features = HoleFeatures::new(pa, b, pc)?;
+        let (features, floor_width) = (reachable.features, reachable.floor_width_m);
         Ok(Self {
             config: *c,
             region,

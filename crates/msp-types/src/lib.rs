@@ -33,23 +33,27 @@
 //! # Ok::<(), msp_types::Error>(())
 //! ```
 
+pub mod camera;
 pub mod contact;
 pub mod controller;
 pub mod decision;
 pub mod error;
 pub mod frame;
 pub mod gaussian;
+pub mod hole;
 pub mod robot;
 pub mod sensor;
 pub mod task;
 pub mod triangle;
 
+pub use camera::Intrinsics;
 pub use contact::{Contact, Wall, WallClassifier};
 pub use controller::{Command, Controller, whole_periods};
 pub use decision::{Decision, DecisionRecord};
 pub use error::{Error, Result};
 pub use frame::RigidTransform;
 pub use gaussian::{FeatureBelief, Gaussian};
+pub use hole::{Boundary, HoleShape, Reachable};
 pub use robot::{Dynamics, Robot};
 pub use sensor::{SensorFrame, Vision};
 pub use task::TaskSpec;
