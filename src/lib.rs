@@ -20,3 +20,4 @@ pub use msp_rtde as rtde;
 pub use msp_scenario as scenario;
 pub use msp_types as types;
 pub use msp_ur3 as ur3;
+pub use msp_vision as vision;

@@ -34,7 +34,7 @@ const CRITERION_ARGS: [&str; 7] = [
 const PARTICLE_GROUPS: [&str; 2] = ["estimate/update/", "msp/cycle/"];
 
 /// Criterion ids every full run must produce.
-const REQUIRED: [&str; 24] = [
+const REQUIRED: [&str; 25] = [
     "evidence/combine/2",
     "evidence/combine/10",
     "estimate/update/exact/256",
@@ -57,6 +57,7 @@ const REQUIRED: [&str; 24] = [
     "rtde/decode_58",
     "rtde/encode_58",
     "vision/render",
+    "vision/extract",
     "matrix/quick",
     "matrix/default",
 ];

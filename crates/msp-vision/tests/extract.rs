@@ -1,0 +1,212 @@
+//! The extractor against the rendered depth camera's ground truth: the features of
+//! workpiece 1 over many seeds, their error at two distances, the covariance's calibration,
+//! and the typed answers for an occluded hole, a mouth out of view and images without a hole.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use msp_plant::depth_camera::oblique_pose;
+use msp_plant::{
+    DepthCamera, DepthCameraConfig, DepthImage, DepthNoise, HoleScene, Workpiece, WorkpieceConfig,
+};
+use msp_types::FeatureVector;
+use msp_vision::{DepthView, ExtractConfig, ExtractError, Extraction, Extractor};
+use nalgebra::Vector2;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn mouth() -> Vector2<f64> {
+    Vector2::new(0.32, 0.0)
+}
+
+fn truth() -> FeatureVector {
+    let f = *Workpiece::new(&WorkpieceConfig::paper_1())
+        .unwrap()
+        .features();
+    let m = mouth();
+    FeatureVector::from_column_slice(&[
+        m.x + f.a().x,
+        m.y + f.a().y,
+        m.x + f.b().x,
+        m.y + f.b().y,
+        m.x + f.c().x,
+        m.y + f.c().y,
+    ])
+}
+
+fn camera(distance: f64, noise: DepthNoise) -> DepthCamera {
+    DepthCamera::new(DepthCameraConfig {
+        camera_in_task: oblique_pose(mouth(), distance, 15f64.to_radians()),
+        noise,
+        ..DepthCameraConfig::kinect_default(mouth())
+    })
+    .unwrap()
+}
+
+fn scene(tool_tip: Option<Vector2<f64>>) -> HoleScene {
+    HoleScene {
+        mouth: mouth(),
+        axis: Vector2::x(),
+        workpiece: WorkpieceConfig::paper_1(),
+        tool_tip,
+    }
+}
+
+fn image(c: &DepthCamera, s: &HoleScene, seed: u64) -> DepthImage {
+    let mut img = c.image();
+    c.render(s, &mut ChaCha8Rng::seed_from_u64(seed), &mut img)
+        .unwrap();
+    img
+}
+
+fn extract(
+    c: &DepthCamera,
+    img: &DepthImage,
+    prior: Vector2<f64>,
+) -> Result<Extraction, ExtractError> {
+    let view = DepthView {
+        width: img.width,
+        height: img.height,
+        depth_m: &img.depth_m,
+    };
+    Extractor::new(ExtractConfig::default()).extract(
+        &view,
+        &c.config().intrinsics,
+        &c.config().camera_in_task,
+        &prior,
+    )
+}
+
+/// The errors over `seeds` at `distance`: the largest feature component's error and the
+/// mean error norm, m, and the normalised errors' spread (per component, by the reported
+/// covariance). The covariance's scale was calibrated on seeds 0 to 19 at 0.5 m; the tests
+/// judge it on seeds from 100.
+fn errors(distance: f64, seeds: std::ops::Range<u64>) -> (f64, f64, f64) {
+    let c = camera(distance, DepthNoise::kinect_v2());
+    let t = truth();
+    let (mut worst, mut z2, mut n, mut sum) = (0.0f64, 0.0, 0usize, 0.0);
+    let count = seeds.end - seeds.start;
+    for seed in seeds {
+        let img = image(&c, &scene(None), seed);
+        // A prior 5 mm off, as the strategy's belief would be.
+        let x = extract(&c, &img, mouth() + Vector2::new(0.003, -0.004))
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let e = x.features - t;
+        worst = worst.max(e.amax());
+        sum += e.norm();
+        for i in 0..6 {
+            let s = x.covariance[(i, i)].sqrt();
+            z2 += (e[i] / s).powi(2);
+            n += 1;
+        }
+    }
+    (worst, sum / count as f64, (z2 / n as f64).sqrt())
+}
+
+#[test]
+fn the_features_of_workpiece_1_are_fitted_from_the_default_view_with_a_calibrated_covariance() {
+    let (worst, mean, spread) = errors(0.5, 100..140);
+    eprintln!(
+        "0.5 m: worst component {:.3} mm, mean error {:.3} mm, normalised spread {spread:.2}",
+        worst * 1e3,
+        mean * 1e3
+    );
+    assert!(worst < 2e-3 && mean < 0.5e-3, "{worst} {mean}");
+    assert!((0.6..1.6).contains(&spread), "{spread}");
+}
+
+#[test]
+fn the_error_grows_with_distance() {
+    let (near, near_mean, _) = errors(0.5, 100..120);
+    let (far, far_mean, spread) = errors(0.8, 100..120);
+    eprintln!(
+        "0.5 m: worst {:.3} mm, mean {:.3} mm; 0.8 m: worst {:.3} mm, mean {:.3} mm, spread {spread:.2}",
+        near * 1e3,
+        near_mean * 1e3,
+        far * 1e3,
+        far_mean * 1e3
+    );
+    assert!(far_mean > near_mean);
+    // The covariance grows with it: the spread stays near 1 at 0.8 m too.
+    assert!((0.5..2.0).contains(&spread), "{spread}");
+}
+
+#[test]
+fn an_ideal_image_gives_the_features_within_a_fraction_of_a_pixel() {
+    let c = camera(0.5, DepthNoise::ideal());
+    let x = extract(&c, &image(&c, &scene(None), 0), mouth()).unwrap();
+    let e = x.features - truth();
+    eprintln!(
+        "ideal: error {:.4} mm, shape {:?}, points {:?}",
+        e.amax() * 1e3,
+        x.shape,
+        x.points
+    );
+    assert!(e.amax() < 0.5e-3, "{e}");
+}
+
+#[test]
+fn an_occluded_hole_a_mouth_out_of_view_and_holeless_images_are_typed() {
+    let c = camera(0.5, DepthNoise::kinect_v2());
+    // The tool 20 mm in front of the mouth hides it.
+    let occluded = image(&c, &scene(Some(mouth() - Vector2::new(0.02, 0.0))), 1);
+    let e = extract(&c, &occluded, mouth()).unwrap_err();
+    assert!(e.no_hole_visible(), "{e}");
+    // A prior behind the camera.
+    let img = image(&c, &scene(None), 1);
+    assert_eq!(
+        extract(&c, &img, mouth() - Vector2::new(2.0, 0.0)).unwrap_err(),
+        ExtractError::OutOfView
+    );
+    // Every pixel lost, and NaN everywhere.
+    let mut lost = img.clone();
+    lost.depth_m.fill(f32::NAN);
+    assert!(matches!(
+        extract(&c, &lost, mouth()).unwrap_err(),
+        ExtractError::TooFewPoints {
+            surface: "face",
+            found: 0,
+            ..
+        }
+    ));
+    // A buffer of the wrong size.
+    let view = DepthView {
+        width: img.width,
+        height: img.height,
+        depth_m: &img.depth_m[..100],
+    };
+    let e = Extractor::new(ExtractConfig::default())
+        .extract(
+            &view,
+            &c.config().intrinsics,
+            &c.config().camera_in_task,
+            &mouth(),
+        )
+        .unwrap_err();
+    assert!(matches!(e, ExtractError::Size { got: 100, .. }));
+}
+
+#[test]
+fn the_error_grows_with_the_depth_noise() {
+    let mean_error = |sigma_at_1m_m: f64| {
+        let c = camera(
+            0.5,
+            DepthNoise {
+                sigma_at_1m_m,
+                ..DepthNoise::kinect_v2()
+            },
+        );
+        (100..115)
+            .map(|seed| {
+                let x = extract(&c, &image(&c, &scene(None), seed), mouth()).unwrap();
+                (x.features - truth()).norm()
+            })
+            .sum::<f64>()
+            / 15.0
+    };
+    let (quiet, noisy) = (mean_error(0.5e-3), mean_error(4.5e-3));
+    eprintln!(
+        "depth noise 0.5 mm at 1 m: {:.3} mm; 4.5 mm: {:.3} mm",
+        quiet * 1e3,
+        noisy * 1e3
+    );
+    assert!(noisy > quiet);
+}
