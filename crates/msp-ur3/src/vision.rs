@@ -197,4 +197,17 @@ mod tests {
         ));
         assert_eq!(NoCamera.latest().unwrap(), None);
     }
+
+    proptest::proptest! {
+        #[test]
+        fn any_bytes_decode_or_fail_without_panic(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..80)) {
+            let _ = decode(&bytes);
+        }
+
+        #[test]
+        fn readings_round_trip(seq in 1u32.., t in -1e6f64..1e6, f in proptest::array::uniform6(-10.0f64..10.0)) {
+            let v = Vision { t_capture: t, features: FeatureVector::from(f) };
+            proptest::prop_assert_eq!(decode(&encode(seq, Some(&v))).unwrap(), (seq, Some(v)));
+        }
+    }
 }

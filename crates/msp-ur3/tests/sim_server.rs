@@ -315,3 +315,46 @@ fn the_simulated_net_ft_streams_the_flange_sensor_with_its_calibration() {
     // 200 samples of a 1 kHz sensor: 100 periods of 2 ms at least.
     assert!(server.sim().periods() >= 99, "{}", server.sim().periods());
 }
+
+#[test]
+fn hostile_bytes_on_every_port_close_only_their_connection() {
+    use std::io::{Read, Write};
+    let running = serve(
+        sim(
+            Generation::ESeries,
+            SimConfig::new(Generation::ESeries).running(),
+        ),
+        Pacing::RealTime,
+    );
+    let p = running.ports;
+    // Seeded garbage: packages of every size and type, lines without end, a script that
+    // is not one.
+    let mut s: u64 = 7;
+    let mut byte = || {
+        s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        (s >> 56) as u8
+    };
+    for port in [p.rtde, p.dashboard, p.script] {
+        for _ in 0..5 {
+            let mut c = std::net::TcpStream::connect((LOCALHOST, port)).unwrap();
+            let junk: Vec<u8> = (0..2000).map(|_| byte()).collect();
+            let _ = c.write_all(&junk);
+            std::thread::sleep(Duration::from_millis(5));
+            let mut sink = [0u8; 4096];
+            c.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+            let _ = c.read(&mut sink);
+        }
+    }
+    // A well-behaved client is served as ever.
+    let mut d = Dashboard::connect((LOCALHOST, p.dashboard), TIMEOUT).unwrap();
+    assert_eq!(d.send(&Dash::RobotMode).unwrap(), "Robotmode: RUNNING");
+    let mut c = Client::connect((LOCALHOST, p.rtde), TIMEOUT).unwrap();
+    c.setup_outputs(&OUTPUTS, 500.0).unwrap();
+    c.start().unwrap();
+    let mut out = Vec::new();
+    c.receive(&mut out).unwrap();
+    assert!(matches!(out[0], Value::Double(t) if t > 0.0));
+    let server = running.finish();
+    assert!(!server.sim().script_running(), "no garbage ran as a script");
+    assert!(server.stats().accepted >= 17);
+}
