@@ -159,7 +159,7 @@ pub struct Extractor {
     pixel_of: Vec<u32>,
     index: Vec<u32>,
     cone: Vec<ConePoint>,
-    floor: Vec<f64>,
+    floor: Vec<(f64, Vector2<f64>)>,
 }
 
 /// A pixel without a point.
@@ -296,7 +296,26 @@ impl Extractor {
                 // of interest the face is seen square enough to be read: a pixel lost there
                 // saw the hole's wall at grazing incidence).
                 let jp = self.index[j];
-                let lost = !(image.depth_m[j].is_finite() && image.depth_m[j] > 0.0);
+                let read = |k: usize| image.depth_m[k].is_finite() && image.depth_m[k] > 0.0;
+                // A lost pixel beside something in front of the face is the outline of that
+                // thing (the tool, seen at grazing incidence), not the hole.
+                let in_front = |k: usize| {
+                    let kp = self.index[k];
+                    kp != NONE && face.distance(&self.points[kp as usize]) > c.inside_m
+                };
+                let lost = !read(j) && {
+                    let (ju, jv) = (j % w as usize, j / w as usize);
+                    let mut near_front = false;
+                    for dv in -2i64..=2 {
+                        for du in -2i64..=2 {
+                            let (nu, nv) = (ju as i64 + du, jv as i64 + dv);
+                            if nu >= 0 && nv >= 0 && nu < i64::from(w) && nv < i64::from(h) {
+                                near_front |= in_front(nv as usize * w as usize + nu as usize);
+                            }
+                        }
+                    }
+                    !near_front
+                };
                 let inside = jp != NONE && -face.distance(&self.points[jp as usize]) >= c.inside_m;
                 if !(inside || lost) {
                     continue;
@@ -322,29 +341,29 @@ impl Extractor {
         // 4. The floor: the deepest cluster behind the face.
         self.floor.clear();
         for p in &self.points {
-            let (_, s) = in_plane(p);
+            let (q, s) = in_plane(p);
             if s > c.inside_m {
-                self.floor.push(s);
+                self.floor.push((s, q));
             }
         }
-        self.floor.sort_by(f64::total_cmp);
+        self.floor.sort_by(|a, b| a.0.total_cmp(&b.0));
         let deepest = match self.floor.len() {
             0 => 0.0,
-            m => self.floor[(m * 99 / 100).min(m - 1)],
+            m => self.floor[(m * 99 / 100).min(m - 1)].0,
         };
         let floor_from = self
             .floor
-            .partition_point(|s| *s < deepest - c.floor_band_m);
-        let floor_s = &self.floor[floor_from..];
-        need("floor", floor_s.len(), c.min_points[3])?;
-        let s_floor = floor_s[floor_s.len() / 2];
+            .partition_point(|(s, _)| *s < deepest - c.floor_band_m);
+        let floor_count = self.floor.len() - floor_from;
+        need("floor", floor_count, c.min_points[3])?;
+        let s_floor = self.floor[floor_from + floor_count / 2].0;
         let floor_var = {
-            let m = floor_s.iter().sum::<f64>() / floor_s.len() as f64;
-            floor_s.iter().map(|s| (s - m).powi(2)).sum::<f64>()
-                / (floor_s.len().max(2) - 1) as f64
-                / floor_s.len() as f64
+            let band = || self.floor[floor_from..].iter().map(|(s, _)| *s);
+            let m = band().sum::<f64>() / floor_count as f64;
+            band().map(|s| (s - m).powi(2)).sum::<f64>()
+                / (floor_count.max(2) - 1) as f64
+                / floor_count as f64
         };
-        let floor_count = floor_s.len();
         // The wall: inside the hole, above the floor's band.
         let mut wall = 0;
         for p in &self.points {
@@ -404,6 +423,15 @@ impl Extractor {
         if face_inside > rim / 4 {
             return Err(ExtractError::NotAHole { face_inside });
         }
+        // The deepest points must be a floor: inside the cone at their depth, not its wall
+        // (with the floor hidden, by the tool say, the deepest points seen are the wall's).
+        let floor_inside = self.floor[floor_from..]
+            .iter()
+            .filter(|(s, q)| {
+                (q - fit.cone.centre).norm() < fit.cone.r_top - fit.cone.k * s - c.plane_tolerance_m
+            })
+            .count();
+        need("floor", floor_inside, c.min_points[3])?;
         if !(fit.cone.k > 0.0 && fit.cone.r_top > fit.cone.k * s_floor) {
             return Err(ExtractError::Fit {
                 what: "cone",

@@ -210,3 +210,33 @@ fn the_error_grows_with_the_depth_noise() {
     );
     assert!(noisy > quiet);
 }
+
+#[test]
+fn a_floor_out_of_sight_is_answered_not_guessed_from_the_deepest_wall() {
+    // 35 degrees off the axis the floor is out of sight behind the near rim: the deepest
+    // points are the far wall's, and taking them for the floor would put B too shallow.
+    let c = DepthCamera::new(DepthCameraConfig {
+        camera_in_task: oblique_pose(mouth(), 0.5, 35f64.to_radians()),
+        noise: DepthNoise::kinect_v2(),
+        ..DepthCameraConfig::kinect_default(mouth())
+    })
+    .unwrap();
+    let img = image(&c, &scene(None), 3);
+    assert!(
+        !img.truth
+            .iter()
+            .zip(&img.depth_m)
+            .any(|(t, d)| *t == msp_plant::Surface::Floor && d.is_finite())
+    );
+    let e = extract(&c, &img, mouth()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ExtractError::TooFewPoints {
+                surface: "floor",
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
