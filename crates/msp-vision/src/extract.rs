@@ -18,6 +18,31 @@ pub struct DepthView<'a> {
     pub depth_m: &'a [f32],
 }
 
+/// The robot's own tool, where its kinematics put it: its points are masked out of the
+/// image (they are not the hole's, even inside it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToolMask {
+    /// The tip's centre, task frame, m.
+    pub tip: Vector2<f64>,
+    /// The tool's radius, m.
+    pub radius_m: f64,
+    /// Its length behind the tip, along the task frame's `-x` (the insertion axis), m.
+    pub length_m: f64,
+    /// Points this close to it are masked too, m.
+    pub margin_m: f64,
+}
+
+impl ToolMask {
+    /// Whether task-frame point `p` belongs to the tool.
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        let rel = p - Vector3::new(self.tip.x, self.tip.y, 0.0);
+        let u = rel.x;
+        u >= -self.length_m - self.margin_m
+            && u <= self.margin_m
+            && rel.y.hypot(rel.z) <= self.radius_m + self.margin_m
+    }
+}
+
 /// The extractor's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExtractConfig {
@@ -160,6 +185,7 @@ pub struct Extractor {
     index: Vec<u32>,
     cone: Vec<ConePoint>,
     floor: Vec<(f64, Vector2<f64>)>,
+    tool_px: Vec<bool>,
 }
 
 /// A pixel without a point.
@@ -175,6 +201,7 @@ impl Extractor {
             index: Vec::new(),
             cone: Vec::new(),
             floor: Vec::new(),
+            tool_px: Vec::new(),
         }
     }
 
@@ -184,7 +211,8 @@ impl Extractor {
     }
 
     /// The features of `image` seen by a camera with `intrinsics` at `camera_in_task`, the
-    /// mouth expected near `mouth_prior` (task frame).
+    /// mouth expected near `mouth_prior` (task frame). With the tool possibly in view, use
+    /// [`Extractor::extract_masked`]: a tool inside the hole is otherwise taken for its wall.
     ///
     /// # Errors
     /// [`ExtractError`]: a buffer of the wrong size, the mouth out of view, too few points
@@ -196,6 +224,22 @@ impl Extractor {
         camera_in_task: &RigidTransform,
         mouth_prior: &Vector2<f64>,
     ) -> Result<Extraction, ExtractError> {
+        self.extract_masked(image, intrinsics, camera_in_task, mouth_prior, None)
+    }
+
+    /// [`Extractor::extract`] with the robot's tool masked out of the image.
+    ///
+    /// # Errors
+    /// As [`Extractor::extract`].
+    pub fn extract_masked(
+        &mut self,
+        image: &DepthView<'_>,
+        intrinsics: &Intrinsics,
+        camera_in_task: &RigidTransform,
+        mouth_prior: &Vector2<f64>,
+        tool: Option<&ToolMask>,
+    ) -> Result<Extraction, ExtractError> {
+        let masked = |p: &Vector3<f64>| tool.is_some_and(|t| t.contains(p));
         let (w, h) = (image.width, image.height);
         let n = w as usize * h as usize;
         if image.depth_m.len() != n {
@@ -212,7 +256,30 @@ impl Extractor {
             Some((u, v)) if u >= 0.0 && v >= 0.0 && u < f64::from(w) && v < f64::from(h) => {}
             _ => return Err(ExtractError::OutOfView),
         }
-        // 1. Points in the region of interest, and which pixel holds which.
+        // 1. Points in the region of interest, and which pixel holds which. With the tool
+        // masked, its pixels and those within two pixels of them (the flying pixels between
+        // the tool and what lies behind it) are left out.
+        let point = |u: u32, v: u32| -> Option<Vector3<f64>> {
+            let z = f64::from(image.depth_m[(v * w + u) as usize]);
+            (z.is_finite() && z > 0.0)
+                .then(|| camera_in_task.transform_point(&intrinsics.back_project(u, v, z)))
+        };
+        self.tool_px.clear();
+        self.tool_px.resize(n, false);
+        if tool.is_some() {
+            for v in 0..h {
+                for u in 0..w {
+                    if point(u, v).is_some_and(|p| masked(&p)) {
+                        let (u0, v0) = (u.saturating_sub(2), v.saturating_sub(2));
+                        for vv in v0..(v + 3).min(h) {
+                            for uu in u0..(u + 3).min(w) {
+                                self.tool_px[(vv * w + uu) as usize] = true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
         self.points.clear();
         self.pixel_of.clear();
         self.index.clear();
@@ -220,11 +287,10 @@ impl Extractor {
         for v in 0..h {
             for u in 0..w {
                 let k = (v * w + u) as usize;
-                let z = f64::from(image.depth_m[k]);
-                if !(z.is_finite() && z > 0.0) {
+                if self.tool_px[k] {
                     continue;
                 }
-                let p = camera_in_task.transform_point(&intrinsics.back_project(u, v, z));
+                let Some(p) = point(u, v) else { continue };
                 if (p - prior).norm() <= c.roi_radius_m {
                     self.index[k] = self.points.len() as u32;
                     self.points.push(p);
@@ -299,15 +365,20 @@ impl Extractor {
                 let read = |k: usize| image.depth_m[k].is_finite() && image.depth_m[k] > 0.0;
                 // A lost pixel beside something in front of the face is the outline of that
                 // thing (the tool, seen at grazing incidence), not the hole.
+                // (Read from the image itself: the tool may lie outside the region.)
                 let in_front = |k: usize| {
-                    let kp = self.index[k];
-                    kp != NONE && face.distance(&self.points[kp as usize]) > c.inside_m
+                    read(k) && {
+                        let (ku, kv) = ((k % w as usize) as u32, (k / w as usize) as u32);
+                        let z = f64::from(image.depth_m[k]);
+                        let p = camera_in_task.transform_point(&intrinsics.back_project(ku, kv, z));
+                        face.distance(&p) > c.inside_m || self.tool_px[k]
+                    }
                 };
                 let lost = !read(j) && {
                     let (ju, jv) = (j % w as usize, j / w as usize);
                     let mut near_front = false;
-                    for dv in -2i64..=2 {
-                        for du in -2i64..=2 {
+                    for dv in -5i64..=5 {
+                        for du in -5i64..=5 {
                             let (nu, nv) = (ju as i64 + du, jv as i64 + dv);
                             if nu >= 0 && nv >= 0 && nu < i64::from(w) && nv < i64::from(h) {
                                 near_front |= in_front(nv as usize * w as usize + nu as usize);

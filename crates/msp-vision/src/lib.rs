@@ -44,7 +44,7 @@
 pub mod extract;
 pub mod fit;
 
-pub use extract::{DepthView, ExtractConfig, ExtractError, Extraction, Extractor};
+pub use extract::{DepthView, ExtractConfig, ExtractError, Extraction, Extractor, ToolMask};
 
 /// The README's example, run as a doctest.
 #[cfg(doctest)]

@@ -146,9 +146,29 @@ fn an_ideal_image_gives_the_features_within_a_fraction_of_a_pixel() {
 #[test]
 fn an_occluded_hole_a_mouth_out_of_view_and_holeless_images_are_typed() {
     let c = camera(0.5, DepthNoise::kinect_v2());
-    // The tool 20 mm in front of the mouth hides it.
-    let occluded = image(&c, &scene(Some(mouth() - Vector2::new(0.02, 0.0))), 1);
-    let e = extract(&c, &occluded, mouth()).unwrap_err();
+    // The tool 50 mm inside the mouth (masked, where the kinematics put it) hides its floor.
+    let tip = mouth() + Vector2::new(0.05, 0.0);
+    let occluded = image(&c, &scene(Some(tip)), 1);
+    let view = DepthView {
+        width: occluded.width,
+        height: occluded.height,
+        depth_m: &occluded.depth_m,
+    };
+    let mask = msp_vision::ToolMask {
+        tip,
+        radius_m: 0.01,
+        length_m: 0.176,
+        margin_m: 0.002,
+    };
+    let e = Extractor::new(ExtractConfig::default())
+        .extract_masked(
+            &view,
+            &c.config().intrinsics,
+            &c.config().camera_in_task,
+            &mouth(),
+            Some(&mask),
+        )
+        .unwrap_err();
     assert!(e.no_hole_visible(), "{e}");
     // A prior behind the camera.
     let img = image(&c, &scene(None), 1);
@@ -239,4 +259,75 @@ fn a_floor_out_of_sight_is_answered_not_guessed_from_the_deepest_wall() {
         ),
         "{e}"
     );
+}
+
+#[test]
+fn the_tool_in_front_of_the_mouth_neither_hides_nor_biases_the_hole_from_the_side() {
+    // From 15 degrees off the axis the tool, on the axis 50 to 150 mm in front of the mouth,
+    // covers part of the face and casts its outline over it; the rim and the wall stay in
+    // view. Its outline (lost at grazing incidence) must not be taken for the hole.
+    let c = camera(0.5, DepthNoise::kinect_v2());
+    let mut worst = 0.0f64;
+    for d in [0.05, 0.07, 0.09, 0.11, 0.13, 0.15] {
+        for seed in 200..204 {
+            let img = image(&c, &scene(Some(mouth() - Vector2::new(d, 0.0))), seed);
+            let x =
+                extract(&c, &img, mouth()).unwrap_or_else(|e| panic!("{d} m, seed {seed}: {e}"));
+            worst = worst.max((x.features - truth()).amax());
+        }
+    }
+    eprintln!("the tool in front: worst component {:.3} mm", worst * 1e3);
+    assert!(worst < 2e-3, "{worst}");
+}
+
+#[test]
+fn with_the_tool_masked_an_approach_into_the_mouth_is_fitted_or_answered_never_guessed() {
+    // The tool on the axis from 40 mm in front of the mouth to 50 mm inside it, masked by
+    // where the robot's kinematics put it: each image gives features whose error its
+    // covariance covers, or says that no hole is visible.
+    let c = camera(0.5, DepthNoise::kinect_v2());
+    let (mut fitted, mut answered, mut worst, mut worst_z) = (0, 0, 0.0f64, 0.0f64);
+    for d in [-0.04, -0.03, -0.02, -0.01, 0.0, 0.01, 0.03, 0.05] {
+        for seed in 300..306 {
+            let tip = mouth() + Vector2::new(d, 0.0);
+            let img = image(&c, &scene(Some(tip)), seed);
+            let view = DepthView {
+                width: img.width,
+                height: img.height,
+                depth_m: &img.depth_m,
+            };
+            let mask = msp_vision::ToolMask {
+                tip,
+                radius_m: 0.01,
+                length_m: 0.176,
+                margin_m: 0.002,
+            };
+            match Extractor::new(ExtractConfig::default()).extract_masked(
+                &view,
+                &c.config().intrinsics,
+                &c.config().camera_in_task,
+                &mouth(),
+                Some(&mask),
+            ) {
+                Ok(x) => {
+                    fitted += 1;
+                    let e = x.features - truth();
+                    worst = worst.max(e.amax());
+                    for i in 0..6 {
+                        worst_z = worst_z.max(e[i].abs() / x.covariance[(i, i)].sqrt());
+                    }
+                }
+                Err(e) => {
+                    assert!(e.no_hole_visible(), "{d} m, seed {seed}: {e}");
+                    answered += 1;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{fitted} fitted (worst component {:.2} mm, {worst_z:.1} standard deviations), {answered} without a hole",
+        worst * 1e3
+    );
+    assert!(fitted > 20 && answered > 5, "{fitted} {answered}");
+    assert!(worst_z < 6.0, "an error of {worst_z} standard deviations");
 }
