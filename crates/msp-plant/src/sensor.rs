@@ -94,6 +94,12 @@ pub struct CameraConfig {
     pub occlusion_distance_m: f64,
     /// Probability that a frame is lost (never delivered), in `[0, 1]`.
     pub dropout_probability: f64,
+    /// A depth camera instead of the feature-plus-noise model of (2): each frame is
+    /// rendered ([`crate::DepthCamera`]) and its features fitted by msp-vision's extractor
+    /// (the tool masked where the encoders put it), the hole seen or not as the image says;
+    /// a frame whose extraction fails delivers nothing. The occlusion distance, the noise and
+    /// the bias above are then unused. `None` (the default): the model of (2).
+    pub depth: Option<crate::DepthCameraConfig>,
 }
 
 impl Default for CameraConfig {
@@ -108,6 +114,7 @@ impl Default for CameraConfig {
             latency_s: 0.033,
             occlusion_distance_m: 0.1,
             dropout_probability: 0.0,
+            depth: None,
         }
     }
 }

@@ -443,6 +443,7 @@ pub struct World<R, const N: usize> {
     /// The F/T readings with their capture times.
     ft: Channel<(f64, Vector2<f64>)>,
     cam: Channel<Option<Vision>>,
+    depth: Option<DepthPipeline>,
     rng: ChaCha8Rng,
     contacts: ContactSet,
     /// `M(q)` and `J(q)` of the current state (computed once per step, used by the truth's
@@ -503,6 +504,10 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
             enc: Channel::new(enc_p, enc_l, (q0, qd0)),
             ft: Channel::new(ft_p, ft_l, (0.0, Vector2::zeros())),
             cam: Channel::new(cam_p, cam_l, None),
+            depth: match config.sensors.camera.depth {
+                Some(c) => Some(DepthPipeline::new(c, &config.object, &workpiece)?),
+                None => None,
+            },
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             contacts: ContactSet::default(),
             chol,
@@ -853,7 +858,20 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
         self.ft.deliver(n);
         if self.sensors_cfg.camera.enabled && self.cam.due(n) && !self.camera_frame_lost() {
             let c = self.sensors_cfg.camera;
-            let reading = if self.truth.target_distance_m > c.occlusion_distance_m {
+            let reading = if let Some(d) = self.depth.as_mut() {
+                let scene = crate::HoleScene {
+                    mouth: self.pose.origin(t),
+                    axis: self.workpiece.region().axis,
+                    workpiece: *self.workpiece.config(),
+                    tool_tip: Some(self.truth.x_end),
+                };
+                // The tool masked where the encoders last put it.
+                d.capture(&scene, &self.x_meas, &mut self.rng)?
+                    .map(|features| Vision {
+                        t_capture: t,
+                        features,
+                    })
+            } else if self.truth.target_distance_m > c.occlusion_distance_m {
                 Some(Vision {
                     t_capture: t,
                     features: camera_reading(&mut self.rng, &c, &self.truth.features.to_vector()),
@@ -929,4 +947,71 @@ pub fn planar_world_at(
     let tip = pose.origin(0.0) + tip_offset;
     let q0 = arm.posture(&tip, 0.0, true)?;
     World::new(arm, config, q0)
+}
+
+/// The depth camera and the feature extractor behind a world's camera
+/// ([`crate::CameraConfig::depth`]), with their buffers.
+#[derive(Debug, Clone)]
+struct DepthPipeline {
+    camera: crate::DepthCamera,
+    image: crate::DepthImage,
+    extractor: msp_vision::Extractor,
+    /// Where the mouth is expected: its rest pose (the region of interest a user sets up).
+    prior: Vector2<f64>,
+    tool_radius_m: f64,
+}
+
+impl DepthPipeline {
+    fn new(
+        config: crate::DepthCameraConfig,
+        object: &ObjectConfig,
+        workpiece: &Workpiece,
+    ) -> Result<Self> {
+        let camera = crate::DepthCamera::new(config)?;
+        let tool_radius_m = 0.5 * workpiece.config().tool_tip_diameter_m;
+        Ok(Self {
+            image: camera.image(),
+            camera,
+            extractor: msp_vision::Extractor::new(msp_vision::ExtractConfig {
+                tool_tip_radius_m: tool_radius_m,
+                ..msp_vision::ExtractConfig::default()
+            }),
+            prior: Vector2::from(object.rim_center_m),
+            tool_radius_m,
+        })
+    }
+
+    /// One frame, the tool's tip at `tool_tip` by the robot's kinematics: the features, or
+    /// `None` when the image shows no hole (or its extraction fails).
+    fn capture(
+        &mut self,
+        scene: &crate::HoleScene,
+        tool_tip: &Vector2<f64>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Option<msp_types::FeatureVector>> {
+        self.camera.render(scene, rng, &mut self.image)?;
+        let c = self.camera.config();
+        let view = msp_vision::DepthView {
+            width: self.image.width,
+            height: self.image.height,
+            depth_m: &self.image.depth_m,
+        };
+        let mask = msp_vision::ToolMask {
+            tip: *tool_tip,
+            radius_m: self.tool_radius_m,
+            length_m: c.tool_length_m,
+            margin_m: 0.002,
+        };
+        Ok(self
+            .extractor
+            .extract_masked(
+                &view,
+                &c.intrinsics,
+                &c.camera_in_task,
+                &self.prior,
+                Some(&mask),
+            )
+            .ok()
+            .map(|x| x.features))
+    }
 }

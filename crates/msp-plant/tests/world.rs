@@ -452,6 +452,7 @@ fn the_camera_sees_until_d_v_with_its_noise_and_latency() {
         latency_s: 0.0,
         occlusion_distance_m: 0.1,
         dropout_probability: 0.0,
+        depth: None,
     };
     // Start 60 mm in front of the mouth (d_r = 140 mm) and approach at constant speed.
     let mut w = planar_world(&c, 0.06).unwrap();
@@ -941,4 +942,50 @@ fn the_world_is_generic_over_the_joint_count() {
     }
     assert!(w.truth().finished);
     assert_eq!(w.frame().q.len(), 3);
+}
+
+#[test]
+fn a_depth_camera_s_features_are_fitted_from_its_images_until_the_tool_hides_the_hole() {
+    use msp_plant::DepthCameraConfig;
+    let mut c = quiet();
+    let mouth = nalgebra::Vector2::from(c.object.rim_center_m);
+    c.sensors.camera = CameraConfig {
+        rate_hz: 100.0, // every 2000 steps
+        latency_s: 0.0,
+        depth: Some(DepthCameraConfig::kinect_default(mouth)),
+        ..CameraConfig::default()
+    };
+    // From 150 mm in front of the mouth to 60 mm inside it, along the axis.
+    let mut w = planar_world(&c, 0.15).unwrap();
+    let start = w.frame().x_end;
+    let (mut seen, mut hidden) = (0, 0);
+    let mut errors = Vec::new();
+    let mut last_t = -1.0;
+    for k in 0..=600_000u64 {
+        let t = k as f64 * c.dt_s;
+        let target = start + nalgebra::Vector2::new(0.21 * (t / 1.2).min(1.0), 0.0);
+        let f = w.step(&Command::Position(target)).unwrap();
+        if k % 2000 != 1999 {
+            continue;
+        }
+        match f.vision {
+            Some(v) if v.t_capture != last_t => {
+                last_t = v.t_capture;
+                seen += 1;
+                errors.push((v.features - w.truth().features.to_vector()).amax());
+            }
+            _ => hidden += 1,
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    let q = |p: f64| errors[((errors.len() - 1) as f64 * p) as usize];
+    eprintln!(
+        "{seen} frames with features (the largest component's error: median {:.3} mm, 90th percentile {:.3} mm, worst {:.3} mm), {hidden} without; the tool ended {:.0} mm into the hole",
+        q(0.5) * 1e3,
+        q(0.9) * 1e3,
+        q(1.0) * 1e3,
+        (w.truth().x_end[0] - mouth[0]) * 1e3
+    );
+    assert!(seen > 50 && hidden > 10, "{seen} {hidden}");
+    assert!(q(0.5) < 1e-3 && q(0.9) < 5e-3, "{} {}", q(0.5), q(0.9));
 }

@@ -69,6 +69,12 @@ pub fn world_config(spec: &RunSpec) -> WorldConfig {
     wc.sensors.force_torque.bias_n = [spec.ft_bias_n; 2];
     wc.sensors.camera.noise_std_m = spec.vision_noise_mm * 1e-3;
     wc.sensors.camera.dropout_probability = spec.vision_dropout;
+    if spec.camera == crate::spec::CameraKind::Depth {
+        // The Kinect v2-like camera at its default pose, 0.5 m from the mouth at rest.
+        wc.sensors.camera.depth = Some(msp_plant::DepthCameraConfig::kinect_default(
+            Vector2::from(wc.object.rim_center_m),
+        ));
+    }
     if let Ok(t) = task(&s) {
         wc.task = t;
     }

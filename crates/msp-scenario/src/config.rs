@@ -25,7 +25,7 @@
 //! and the grid fields `method`, `setting`, `robot` (`planar`, `ur3_cb3`, `ur3e`), `workpiece`, `initial_error_mm`, `error_axis`,
 //! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `clear_of_occlusion`, `start`,
 //! `placement`,
-//! `uncertainty`, `observe_motion`, `fault`, `inertia`, `mac`, `itc`, `weighting`,
+//! `uncertainty`, `observe_motion`, `fault`, `inertia`, `camera`, `mac`, `itc`, `weighting`,
 //! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
 //! overrides of the methods' tuned parameters `approach_speed_mm_s`, `vi_rate_per_s`,
 //! `spiral_pitch_mm`, and the overrides of the setting's `control_period_ms`,
@@ -47,8 +47,8 @@ use toml::Spanned;
 
 use crate::error::{Result, ScenarioError};
 use crate::spec::{
-    ErrorAxis, Fault, Inertia, Method, Placement, RobotKind, RunSpec, Sampler, Setting, Start,
-    Study, Uncertainty, Weighting, Workpiece,
+    CameraKind, ErrorAxis, Fault, Inertia, Method, Placement, RobotKind, RunSpec, Sampler, Setting,
+    Start, Study, Uncertainty, Weighting, Workpiece,
 };
 
 /// The default matrix, as shipped (`scenarios/default.toml`).
@@ -190,6 +190,7 @@ grid! {
     observe_motion: bool,
     fault: Fault,
     inertia: Inertia,
+    camera: CameraKind,
     mac: bool,
     itc: bool,
     weighting: Weighting,

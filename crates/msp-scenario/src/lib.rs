@@ -56,6 +56,6 @@ pub use error::{Result, ScenarioError};
 pub use runner::{Progress, RunResult, RunStatus, run, run_many, run_many_until, run_many_with};
 pub use setting::ControlSetting;
 pub use spec::{
-    ErrorAxis, Fault, Inertia, Method, Placement, RobotKind, RunSpec, Sampler, Setting, Start,
-    Study, Uncertainty, Weighting, Workpiece,
+    CameraKind, ErrorAxis, Fault, Inertia, Method, Placement, RobotKind, RunSpec, Sampler, Setting,
+    Start, Study, Uncertainty, Weighting, Workpiece,
 };

@@ -397,6 +397,22 @@ pub enum Inertia {
     Model,
 }
 
+/// The world's camera.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraKind {
+    /// The features plus Gaussian noise of (2), occluded within `d_v` of (10): the paper's
+    /// camera model, the default.
+    #[default]
+    Features,
+    /// A rendered depth camera (msp-plant's Kinect v2-like model at its default oblique
+    /// pose) whose features msp-vision fits from each image, the tool masked where the
+    /// encoders put it; the hole seen or not as the image says.
+    Depth,
+}
+
 /// Where the tool starts.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
@@ -479,6 +495,9 @@ pub struct RunSpec {
     /// `M(q)` by default; the UR3 runs its own servo).
     #[serde(default, skip_serializing_if = "is_model_inertia")]
     pub inertia: Inertia,
+    /// The world's camera ([`CameraKind`]; the feature-plus-noise model by default).
+    #[serde(default, skip_serializing_if = "is_feature_camera")]
+    pub camera: CameraKind,
     /// Memory adjustment (16)-(35) on.
     pub mac: bool,
     /// Inertia thinking (36)-(45) on.
@@ -573,6 +592,8 @@ struct RawRunSpec {
     fault: Fault,
     #[serde(default)]
     inertia: Inertia,
+    #[serde(default)]
+    camera: CameraKind,
     mac: bool,
     itc: bool,
     weighting: Weighting,
@@ -630,6 +651,7 @@ impl TryFrom<RawRunSpec> for RunSpec {
             uncertainty: r.uncertainty,
             observe_motion: r.observe_motion,
             inertia: r.inertia,
+            camera: r.camera,
             fault: r.fault,
             mac: r.mac,
             itc: r.itc,
@@ -662,6 +684,10 @@ fn one() -> u32 {
 
 fn is_model_inertia(i: &Inertia) -> bool {
     *i == Inertia::Model
+}
+
+fn is_feature_camera(c: &CameraKind) -> bool {
+    *c == CameraKind::Features
 }
 
 fn is_no_fault(f: &Fault) -> bool {
@@ -714,6 +740,7 @@ impl Default for RunSpec {
             uncertainty: Uncertainty::Rigid,
             observe_motion: true,
             inertia: Inertia::Model,
+            camera: CameraKind::Features,
             fault: Fault::None,
             mac: true,
             itc: true,

@@ -41,6 +41,14 @@ pub(super) fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
             "A, f",
             format!("{} mm, {} Hz", s.amplitude_mm, s.frequency_hz),
         ),
+        (
+            "camera",
+            match s.camera {
+                crate::spec::CameraKind::Features => "features + noise (2)",
+                crate::spec::CameraKind::Depth => "depth camera, fitted",
+            }
+            .to_owned(),
+        ),
         ("MAC, ITC", format!("{}, {}", on(s.mac), on(s.itc))),
         ("motion observed first", on(s.observe_motion).to_owned()),
         ("fault", s.fault.label().to_owned()),
