@@ -42,7 +42,7 @@ pub(super) fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
             format!("{} mm, {} Hz", s.amplitude_mm, s.frequency_hz),
         ),
         (
-            "camera",
+            "camera model",
             match s.camera {
                 crate::spec::CameraKind::Features => "features + noise (2)",
                 crate::spec::CameraKind::Depth => "depth camera, fitted",
@@ -125,12 +125,20 @@ pub(super) fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
         }),
         (
             "camera",
-            format!(
-                "{} mm, {:.0} % lost, standoff {} mm",
-                s.vision_noise_mm,
-                100.0 * s.vision_dropout,
-                s.standoff_mm
-            ),
+            match s.camera {
+                // The depth camera's errors are its image's: the feature noise is unused.
+                crate::spec::CameraKind::Depth => format!(
+                    "its image's errors, {:.0} % lost, standoff {} mm",
+                    100.0 * s.vision_dropout,
+                    s.standoff_mm
+                ),
+                crate::spec::CameraKind::Features => format!(
+                    "{} mm, {:.0} % lost, standoff {} mm",
+                    s.vision_noise_mm,
+                    100.0 * s.vision_dropout,
+                    s.standoff_mm
+                ),
+            },
         ),
         (
             "F/T",
