@@ -186,6 +186,7 @@ pub struct Extractor {
     cone: Vec<ConePoint>,
     floor: Vec<(f64, Vector2<f64>)>,
     tool_px: Vec<bool>,
+    scratch: Vec<f64>,
 }
 
 /// A pixel without a point.
@@ -202,6 +203,7 @@ impl Extractor {
             cone: Vec::new(),
             floor: Vec::new(),
             tool_px: Vec::new(),
+            scratch: Vec::new(),
         }
     }
 
@@ -445,11 +447,13 @@ impl Extractor {
             }
         }
         need("wall", wall, c.min_points[2])?;
-        let rim_radius = {
-            let mut r: Vec<f64> = self.cone[..rim].iter().map(|p| p.q.norm()).collect();
-            r.sort_by(f64::total_cmp);
-            r[r.len() / 2]
-        };
+        // The rim's median radius starts the fit (the scratch buffer reused: nothing is
+        // allocated per image once the buffers have grown).
+        self.scratch.clear();
+        self.scratch
+            .extend(self.cone[..rim].iter().map(|p| p.q.norm()));
+        self.scratch.sort_by(f64::total_cmp);
+        let rim_radius = self.scratch[self.scratch.len() / 2];
         let fit = fit_cone(
             &self.cone,
             Cone {
@@ -463,14 +467,13 @@ impl Extractor {
             reason: "Levenberg-Marquardt did not converge".into(),
         })?;
         // The rim must surround the fitted centre.
-        let mut angles: Vec<f64> = self.cone[..rim]
-            .iter()
-            .map(|p| {
-                let d = p.q - fit.cone.centre;
-                d.y.atan2(d.x)
-            })
-            .collect();
-        angles.sort_by(f64::total_cmp);
+        self.scratch.clear();
+        self.scratch.extend(self.cone[..rim].iter().map(|p| {
+            let d = p.q - fit.cone.centre;
+            d.y.atan2(d.x)
+        }));
+        self.scratch.sort_by(f64::total_cmp);
+        let angles = &self.scratch;
         let gap = angles.windows(2).map(|w| w[1] - w[0]).fold(
             angles[0] + core::f64::consts::TAU - angles[angles.len() - 1],
             f64::max,
