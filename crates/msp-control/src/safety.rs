@@ -289,7 +289,13 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
     /// frame, or `None`.
     pub fn check(&self, frame: &SensorFrame<N, D>) -> Option<Rejection> {
         let bad = |field: String, value: f64| Some(Rejection { field, value });
-        if let Err(e) = frame.validate() {
+        // A camera covariance that is not one is the camera's fault: its reading is dropped
+        // (`plausible_vision`), the frame kept.
+        let mut core = *frame;
+        if let Some(v) = core.vision.as_mut() {
+            v.covariance = None;
+        }
+        if let Err(e) = core.validate() {
             return bad(e.to_string(), f64::NAN);
         }
         let l = &self.limits;
@@ -327,10 +333,14 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
     }
 
     /// The frame as the wrapped controller may see it: its camera reading dropped when a
-    /// feature lies outside the workspace or its capture time is not in the last second.
+    /// feature lies outside the workspace, its capture time is not in the last second, or
+    /// its covariance is not symmetric positive definite.
     fn plausible_vision(&mut self, frame: &SensorFrame<N, D>) -> SensorFrame<N, D> {
         let mut out = *frame;
         if let Some(v) = &frame.vision {
+            let covariance_ok = v
+                .covariance
+                .is_none_or(|c| msp_types::check_covariance("vision.covariance", &c).is_ok());
             let l = &self.limits;
             let inside = v.features.as_slice().chunks(D).all(|corner| {
                 corner
@@ -339,7 +349,7 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
                     .all(|(i, x)| *x >= l.workspace_lower_m[i] && *x <= l.workspace_upper_m[i])
             });
             let recent = v.t_capture <= frame.t && v.t_capture >= frame.t - 1.0;
-            if !(inside && recent) {
+            if !(inside && recent && covariance_ok) {
                 out.vision = None;
                 self.counts.dropped_vision += 1;
             }
@@ -823,21 +833,43 @@ mod tests {
         // A camera reading outside the workspace never reaches the controller.
         let mut v = scripted(Command::Torque(Vector2::zeros()));
         let mut seen = frame(0.1, 0.0);
-        seen.vision = Some(msp_types::Vision {
-            t_capture: 0.07,
-            features: Vector6::new(0.0, 0.01, 0.08, 0.0, 1e300, -0.01),
-        });
+        seen.vision = Some(msp_types::Vision::new(
+            0.07,
+            Vector6::new(0.0, 0.01, 0.08, 0.0, 1e300, -0.01),
+        ));
         v.step(&seen).unwrap();
         assert!(v.inner.seen.unwrap().vision.is_none());
         assert_eq!(v.counts().dropped_vision, 1);
         // Its capture time in the future: dropped too; a good one passes.
         let mut later = frame(0.2, 0.0);
-        later.vision = Some(msp_types::Vision {
-            t_capture: 0.17,
-            features: Vector6::new(0.0, 0.01, 0.08, 0.0, 0.0, -0.01),
-        });
+        later.vision = Some(msp_types::Vision::new(
+            0.17,
+            Vector6::new(0.0, 0.01, 0.08, 0.0, 0.0, -0.01),
+        ));
         v.step(&later).unwrap();
         assert!(v.inner.seen.unwrap().vision.is_some());
+        // A covariance that is no covariance (a camera's singular fit): the reading dropped,
+        // the frame itself accepted; a proper one passes with its reading.
+        let good = later.vision.unwrap();
+        let mut singular = frame(0.3, 0.0);
+        singular.vision = Some(
+            msp_types::Vision::new(0.27, good.features)
+                .with_covariance(msp_types::FeatureCovariance::zeros()),
+        );
+        v.step(&singular).unwrap();
+        assert!(v.inner.seen.unwrap().vision.is_none());
+        assert_eq!(
+            (v.counts().dropped_vision, v.counts().rejected_frames),
+            (2, 0)
+        );
+        let mut proper = frame(0.4, 0.0);
+        let sigma = msp_types::FeatureCovariance::identity() * 1e-8;
+        proper.vision = Some(msp_types::Vision::new(0.37, good.features).with_covariance(sigma));
+        v.step(&proper).unwrap();
+        assert_eq!(
+            v.inner.seen.unwrap().vision.unwrap().covariance,
+            Some(sigma)
+        );
     }
 
     #[test]

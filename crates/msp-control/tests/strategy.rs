@@ -478,10 +478,7 @@ fn hold_on_a_moving_hole(
             for v in features.iter_mut() {
                 *v += normal.sample(&mut r);
             }
-            f.vision = Some(msp_types::Vision {
-                t_capture: capture,
-                features,
-            });
+            f.vision = Some(msp_types::Vision::new(capture, features));
         }
         let command = c.step(&f).unwrap();
         let x = match command {

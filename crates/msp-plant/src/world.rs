@@ -867,15 +867,12 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
                 };
                 // The tool masked where the encoders last put it.
                 d.capture(&scene, &self.x_meas, &mut self.rng)?
-                    .map(|features| Vision {
-                        t_capture: t,
-                        features,
-                    })
+                    .map(|x| Vision::new(t, x.features).with_covariance(x.covariance))
             } else if self.truth.target_distance_m > c.occlusion_distance_m {
-                Some(Vision {
-                    t_capture: t,
-                    features: camera_reading(&mut self.rng, &c, &self.truth.features.to_vector()),
-                })
+                Some(Vision::new(
+                    t,
+                    camera_reading(&mut self.rng, &c, &self.truth.features.to_vector()),
+                ))
             } else {
                 None
             };
@@ -981,14 +978,14 @@ impl DepthPipeline {
         })
     }
 
-    /// One frame, the tool's tip at `tool_tip` by the robot's kinematics: the features, or
-    /// `None` when the image shows no hole (or its extraction fails).
+    /// One frame, the tool's tip at `tool_tip` by the robot's kinematics: the features with
+    /// their covariance, or `None` when the image shows no hole (or its extraction fails).
     fn capture(
         &mut self,
         scene: &crate::HoleScene,
         tool_tip: &Vector2<f64>,
         rng: &mut ChaCha8Rng,
-    ) -> Result<Option<msp_types::FeatureVector>> {
+    ) -> Result<Option<msp_vision::Extraction>> {
         self.camera.render(scene, rng, &mut self.image)?;
         let c = self.camera.config();
         let view = msp_vision::DepthView {
@@ -1011,7 +1008,6 @@ impl DepthPipeline {
                 &self.prior,
                 Some(&mask),
             )
-            .ok()
-            .map(|x| x.features))
+            .ok())
     }
 }

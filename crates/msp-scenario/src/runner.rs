@@ -848,10 +848,7 @@ mod tests {
         let frame = |t: f64| {
             let mut f = SensorFrame::<4, 2>::zeroed(t);
             f.f_e = Vector2::new(-5.0, 0.5);
-            f.vision = Some(Vision {
-                t_capture: t - 0.033,
-                features: FeatureVector::repeat(0.01),
-            });
+            f.vision = Some(Vision::new(t - 0.033, FeatureVector::repeat(0.01)));
             f
         };
         let seen = |fault: Fault, times: &[f64]| -> Vec<SensorFrame<4, 2>> {

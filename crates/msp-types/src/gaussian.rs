@@ -9,6 +9,35 @@ use crate::error::{Error, Result, check_all_finite};
 /// then symmetrised exactly).
 pub const SYMMETRY_TOLERANCE: f64 = 1e-9;
 
+/// Checks that `covariance` is a covariance: finite, symmetric (relative tolerance
+/// [`SYMMETRY_TOLERANCE`]) and positive definite. Returns it exactly symmetrised.
+///
+/// # Errors
+/// [`Error::NonFinite`] naming `field[i]` for a NaN or infinite entry,
+/// [`Error::NotPositiveDefinite`] naming `field` when it is not symmetric or has no Cholesky
+/// factor.
+pub fn check_covariance<const K: usize>(
+    field: &str,
+    covariance: &SMatrix<f64, K, K>,
+) -> Result<SMatrix<f64, K, K>> {
+    check_all_finite(field, covariance.iter())?;
+    let scale = covariance.amax().max(f64::MIN_POSITIVE);
+    if (covariance - covariance.transpose()).amax() > SYMMETRY_TOLERANCE * scale {
+        return Err(Error::NotPositiveDefinite {
+            field: field.into(),
+            reason: "not symmetric",
+        });
+    }
+    let covariance = (covariance + covariance.transpose()) * 0.5;
+    if covariance.cholesky().is_none() {
+        return Err(Error::NotPositiveDefinite {
+            field: field.into(),
+            reason: "no Cholesky factor (an eigenvalue is <= 0)",
+        });
+    }
+    Ok(covariance)
+}
+
 /// A `K`-dimensional Gaussian with a symmetric positive definite covariance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "RawGaussian<K>", into = "RawGaussian<K>")]
@@ -51,21 +80,7 @@ impl<const K: usize> Gaussian<K> {
     /// Cholesky factor.
     pub fn new(mean: SVector<f64, K>, covariance: SMatrix<f64, K, K>) -> Result<Self> {
         check_all_finite("gaussian.mean", mean.iter())?;
-        check_all_finite("gaussian.covariance", covariance.iter())?;
-        let scale = covariance.amax().max(f64::MIN_POSITIVE);
-        if (covariance - covariance.transpose()).amax() > SYMMETRY_TOLERANCE * scale {
-            return Err(Error::NotPositiveDefinite {
-                field: "gaussian.covariance".into(),
-                reason: "not symmetric",
-            });
-        }
-        let covariance = (covariance + covariance.transpose()) * 0.5;
-        if covariance.cholesky().is_none() {
-            return Err(Error::NotPositiveDefinite {
-                field: "gaussian.covariance".into(),
-                reason: "no Cholesky factor (an eigenvalue is <= 0)",
-            });
-        }
+        let covariance = check_covariance("gaussian.covariance", &covariance)?;
         Ok(Self { mean, covariance })
     }
 

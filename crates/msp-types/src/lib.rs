@@ -52,12 +52,12 @@ pub use controller::{Command, Controller, whole_periods};
 pub use decision::{Decision, DecisionRecord};
 pub use error::{Error, Result};
 pub use frame::RigidTransform;
-pub use gaussian::{FeatureBelief, Gaussian};
+pub use gaussian::{FeatureBelief, Gaussian, check_covariance};
 pub use hole::{Boundary, HoleShape, Reachable};
 pub use robot::{Dynamics, Robot};
 pub use sensor::{SensorFrame, Vision};
 pub use task::TaskSpec;
-pub use triangle::{FeatureVector, HoleFeatures, Triangle, feature_covariance};
+pub use triangle::{FeatureCovariance, FeatureVector, HoleFeatures, Triangle, feature_covariance};
 
 /// The README's example, run as a doctest.
 #[cfg(doctest)]

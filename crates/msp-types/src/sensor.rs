@@ -5,16 +5,42 @@ use serde::{Deserialize, Serialize};
 
 use crate::contact::Contact;
 use crate::error::{Result, check_all_finite, check_finite};
-use crate::triangle::FeatureVector;
+use crate::gaussian::check_covariance;
+use crate::triangle::{FeatureCovariance, FeatureVector};
 
 /// A depth-camera reading: the hole features as the camera sees them, `X_e,vision` of (2)
-/// (true features plus the error `omega_e`), as a raw 6-vector `[A1, A2, B1, B2, C1, C2]`.
+/// (true features plus the error `omega_e`), as a raw 6-vector `[A1, A2, B1, B2, C1, C2]`,
+/// with the covariance of `omega_e` when the camera's feature extraction reports one.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Vision {
     /// Time the image was taken, s (earlier than the frame's time by the camera latency).
     pub t_capture: f64,
     /// The features the camera estimates.
     pub features: FeatureVector,
+    /// The covariance of `features`' error, m^2, as the image's fit gives it (the vision
+    /// likelihood's `Sigma` of (10) then comes from the image); `None` when the camera
+    /// reports features alone.
+    #[serde(default)]
+    pub covariance: Option<FeatureCovariance>,
+}
+
+impl Vision {
+    /// A reading of features alone (no covariance).
+    pub fn new(t_capture: f64, features: FeatureVector) -> Self {
+        Self {
+            t_capture,
+            features,
+            covariance: None,
+        }
+    }
+
+    /// The same reading with the covariance of its features' error, m^2.
+    pub fn with_covariance(self, covariance: FeatureCovariance) -> Self {
+        Self {
+            covariance: Some(covariance),
+            ..self
+        }
+    }
 }
 
 /// One sample of every sensor, as a controller receives it: `N` joints, task dimension `D`.
@@ -64,7 +90,9 @@ impl<const N: usize, const D: usize> SensorFrame<N, D> {
     /// Checks that every reading is finite.
     ///
     /// # Errors
-    /// [`crate::Error::NonFinite`] naming the first offending field, e.g. `frame.f_e[1]`.
+    /// [`crate::Error::NonFinite`] naming the first offending field, e.g. `frame.f_e[1]`;
+    /// [`crate::Error::NotPositiveDefinite`] naming `frame.vision.covariance` when a camera's
+    /// covariance is not one.
     pub fn validate(&self) -> Result<()> {
         check_finite("frame.t", self.t)?;
         check_all_finite("frame.q", self.q.iter())?;
@@ -76,6 +104,9 @@ impl<const N: usize, const D: usize> SensorFrame<N, D> {
         if let Some(v) = &self.vision {
             check_finite("frame.vision.t_capture", v.t_capture)?;
             check_all_finite("frame.vision.features", v.features.iter())?;
+            if let Some(c) = &v.covariance {
+                check_covariance("frame.vision.covariance", c)?;
+            }
         }
         Ok(())
     }
@@ -97,22 +128,45 @@ mod tests {
             "{e}"
         );
         f.f_e[1] = 0.0;
-        f.vision = Some(Vision {
-            t_capture: 0.0,
-            features: FeatureVector::repeat(f64::INFINITY),
-        });
+        f.vision = Some(Vision::new(0.0, FeatureVector::repeat(f64::INFINITY)));
         let e = f.validate().unwrap_err();
         assert!(
             matches!(e, Error::NonFinite { ref field, .. } if field == "frame.vision.features[0]")
         );
-        f.vision = Some(Vision {
-            t_capture: f64::NAN,
-            features: FeatureVector::zeros(),
-        });
+        f.vision = Some(Vision::new(f64::NAN, FeatureVector::zeros()));
         let e = f.validate().unwrap_err();
         assert!(
             matches!(e, Error::NonFinite { ref field, .. } if field == "frame.vision.t_capture")
         );
+        // A camera's covariance: accepted when it is one, named when it is not.
+        let seen = Vision::new(0.0, FeatureVector::zeros());
+        f.vision = Some(seen.with_covariance(FeatureCovariance::identity() * 1e-8));
+        assert!(f.validate().is_ok());
+        let mut c = FeatureCovariance::identity() * 1e-8;
+        c[(2, 2)] = -1e-8;
+        f.vision = Some(seen.with_covariance(c));
+        let e = f.validate().unwrap_err();
+        assert!(
+            matches!(e, Error::NotPositiveDefinite { ref field, .. } if field == "frame.vision.covariance"),
+            "{e}"
+        );
+        c[(2, 2)] = f64::NAN;
+        f.vision = Some(seen.with_covariance(c));
+        let e = f.validate().unwrap_err();
+        assert!(
+            matches!(e, Error::NonFinite { ref field, .. } if field == "frame.vision.covariance[14]"),
+            "{e}"
+        );
+        c[(2, 2)] = 1e-8;
+        c[(0, 1)] = 5e-9;
+        f.vision = Some(seen.with_covariance(c));
+        assert!(matches!(
+            f.validate(),
+            Err(Error::NotPositiveDefinite {
+                reason: "not symmetric",
+                ..
+            })
+        ));
         f.vision = None;
         f.t = f64::NEG_INFINITY;
         assert!(f.validate().is_err());
@@ -125,8 +179,18 @@ mod tests {
 
     #[test]
     fn frames_serialise() {
-        let f = SensorFrame::<4, 2>::zeroed(1.0);
+        let mut f = SensorFrame::<4, 2>::zeroed(1.0);
         let s = serde_json::to_string(&f).unwrap();
         assert_eq!(serde_json::from_str::<SensorFrame<4, 2>>(&s).unwrap(), f);
+        // A reading with its covariance, and one written before readings carried it.
+        let v = Vision::new(0.9, FeatureVector::repeat(0.01))
+            .with_covariance(FeatureCovariance::identity() * 4e-8);
+        f.vision = Some(v);
+        let s = serde_json::to_string(&f).unwrap();
+        assert_eq!(serde_json::from_str::<SensorFrame<4, 2>>(&s).unwrap(), f);
+        let old = r#"{"t_capture":0.5,"features":[0,0,0.08,0,0,0]}"#;
+        let v: Vision = serde_json::from_str(old).unwrap();
+        assert_eq!(v.covariance, None);
+        assert_eq!(v.features[2], 0.08);
     }
 }

@@ -15,6 +15,9 @@ use crate::error::{Error, Result, check_all_finite};
 /// paper's "element 3" is `B1`, index 2 here).
 pub type FeatureVector = Vector6<f64>;
 
+/// A covariance of the six features, m^2 (ordered as [`FeatureVector`]).
+pub type FeatureCovariance = Matrix6<f64>;
+
 /// The covariance of the features when each coordinate `[A1, A2, B1, B2, C1, C2]` varies on
 /// its own by `corner_std_m` and the whole triangle moves by one translation of
 /// `translation_std_m` per axis `[depth, lateral]`: `diag(s_c^2) + T diag(s_t^2) T^T` with

@@ -2,33 +2,40 @@
 //! cycle, giving the latest features the camera delivered (or none while it does not see the
 //! hole), as msp-plant's world holds them.
 //!
-//! The project's own camera stream ([`CameraStream`]) is a stand-in until a depth camera's
-//! feature extractor exists: the simulated UR3 controller serves its world's camera on UDP,
-//! one datagram per controller period, to every client that subscribed by sending
-//! [`SUBSCRIBE`]. A datagram is 61 bytes, big-endian:
+//! The project's own camera stream ([`CameraStream`]) carries a camera's readings to the
+//! hardware loop: the simulated UR3 controller serves its world's camera on UDP, one datagram
+//! per controller period, to every client that subscribed by sending [`SUBSCRIBE`]; a camera
+//! process running msp-vision's extractor on a real depth camera sends the same datagrams. A
+//! datagram is big-endian:
 //!
 //! | bytes | field |
 //! | --- | --- |
 //! | 0-3 | `u32` sequence number (from 1) |
-//! | 4 | `u8` 1 when a reading follows, 0 when the camera holds none (the hole occluded or unseen) |
+//! | 4 | `u8` flag: 0 the camera holds no reading (the hole occluded or unseen), 1 a reading, 2 a reading with its covariance |
 //! | 5-12 | `f64` capture time, s, on the controller's clock (RTDE's `timestamp`) |
 //! | 13-60 | six `f64`: the features `A`, `B`, `C` (x, y each), m, in the section plane |
+//! | 61-228 | flag 2 only: 21 `f64`, the covariance's upper triangle row by row, m^2 |
+//!
+//! Flags 0 and 1 make a [`DATAGRAM_LEN`]-byte datagram, flag 2 a [`COVARIANCE_DATAGRAM_LEN`]-byte
+//! one.
 
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 
-use msp_types::{FeatureVector, Vision};
+use msp_types::{FeatureCovariance, FeatureVector, Vision};
 
 /// What a client sends to subscribe.
 pub const SUBSCRIBE: &[u8; 4] = b"MSPC";
-/// A datagram's length.
+/// A datagram's length without a covariance (flags 0 and 1).
 pub const DATAGRAM_LEN: usize = 61;
+/// A datagram's length with the covariance (flag 2).
+pub const COVARIANCE_DATAGRAM_LEN: usize = DATAGRAM_LEN + 21 * 8;
 
 /// Why there is no camera reading.
 #[derive(Debug, thiserror::Error)]
 pub enum VisionError {
     /// A datagram of the wrong length or flag.
     #[error(
-        "a camera datagram of {len} bytes or flag {flag}: expected {DATAGRAM_LEN} bytes, flag 0 or 1"
+        "a camera datagram of {len} bytes or flag {flag}: expected {DATAGRAM_LEN} bytes with flag 0 or 1, or {COVARIANCE_DATAGRAM_LEN} with flag 2"
     )]
     Malformed {
         /// Its length.
@@ -39,32 +46,68 @@ pub enum VisionError {
     /// A reading that is not finite.
     #[error("the camera's reading is not finite")]
     NotFinite,
+    /// A covariance that is not one (not symmetric positive definite).
+    #[error("the camera's covariance: {0}")]
+    Covariance(#[source] msp_types::Error),
     /// The socket.
     #[error("camera stream: {0}")]
     Io(#[from] std::io::Error),
 }
 
+/// One encoded datagram of the stream.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Datagram {
+    bytes: [u8; COVARIANCE_DATAGRAM_LEN],
+    len: usize,
+}
+
+impl Datagram {
+    /// Its bytes, as sent.
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.bytes[..self.len]
+    }
+}
+
+/// The upper triangle's `(row, column)` in the datagram's order.
+fn upper_triangle() -> impl Iterator<Item = (usize, usize)> {
+    (0..6).flat_map(|i| (i..6).map(move |j| (i, j)))
+}
+
 /// One datagram of the stream.
-pub fn encode(sequence: u32, vision: Option<&Vision>) -> [u8; DATAGRAM_LEN] {
-    let mut b = [0u8; DATAGRAM_LEN];
+pub fn encode(sequence: u32, vision: Option<&Vision>) -> Datagram {
+    let mut b = [0u8; COVARIANCE_DATAGRAM_LEN];
     b[..4].copy_from_slice(&sequence.to_be_bytes());
+    let mut len = DATAGRAM_LEN;
     if let Some(v) = vision {
         b[4] = 1;
         b[5..13].copy_from_slice(&v.t_capture.to_be_bytes());
         for (i, x) in v.features.iter().enumerate() {
             b[13 + 8 * i..21 + 8 * i].copy_from_slice(&x.to_be_bytes());
         }
+        if let Some(c) = &v.covariance {
+            b[4] = 2;
+            for (k, (i, j)) in upper_triangle().enumerate() {
+                let at = DATAGRAM_LEN + 8 * k;
+                b[at..at + 8].copy_from_slice(&c[(i, j)].to_be_bytes());
+            }
+            len = COVARIANCE_DATAGRAM_LEN;
+        }
     }
-    b
+    Datagram { bytes: b, len }
 }
 
 /// The sequence number and the reading of a datagram.
 ///
 /// # Errors
-/// [`VisionError::Malformed`], [`VisionError::NotFinite`].
+/// [`VisionError::Malformed`], [`VisionError::NotFinite`], [`VisionError::Covariance`].
 pub fn decode(bytes: &[u8]) -> Result<(u32, Option<Vision>), VisionError> {
     let flag = bytes.get(4).copied().unwrap_or(0);
-    if bytes.len() != DATAGRAM_LEN || flag > 1 {
+    let expected = match flag {
+        0 | 1 => DATAGRAM_LEN,
+        2 => COVARIANCE_DATAGRAM_LEN,
+        _ => 0,
+    };
+    if bytes.len() != expected {
         return Err(VisionError::Malformed {
             len: bytes.len(),
             flag,
@@ -79,12 +122,19 @@ pub fn decode(bytes: &[u8]) -> Result<(u32, Option<Vision>), VisionError> {
     if flag == 0 {
         return Ok((sequence, None));
     }
-    let v = Vision {
-        t_capture: f64_at(5),
-        features: FeatureVector::from_fn(|i, _| f64_at(13 + 8 * i)),
-    };
+    let mut v = Vision::new(f64_at(5), FeatureVector::from_fn(|i, _| f64_at(13 + 8 * i)));
     if !(v.t_capture.is_finite() && v.features.iter().all(|x| x.is_finite())) {
         return Err(VisionError::NotFinite);
+    }
+    if flag == 2 {
+        let mut c = FeatureCovariance::zeros();
+        for (k, (i, j)) in upper_triangle().enumerate() {
+            c[(i, j)] = f64_at(DATAGRAM_LEN + 8 * k);
+            c[(j, i)] = c[(i, j)];
+        }
+        let c = msp_types::check_covariance("camera.covariance", &c)
+            .map_err(VisionError::Covariance)?;
+        v = v.with_covariance(c);
     }
     Ok((sequence, Some(v)))
 }
@@ -114,7 +164,7 @@ pub struct CameraStream {
     socket: UdpSocket,
     held: Option<Vision>,
     sequence: u32,
-    buf: [u8; 128],
+    buf: [u8; 256],
 }
 
 impl CameraStream {
@@ -139,7 +189,7 @@ impl CameraStream {
             socket,
             held: None,
             sequence: 0,
-            buf: [0; 128],
+            buf: [0; 256],
         })
     }
 
@@ -174,40 +224,77 @@ mod tests {
 
     #[test]
     fn a_reading_and_its_absence_round_trip() {
-        let v = Vision {
-            t_capture: 1.25,
-            features: FeatureVector::new(0.3, -0.01, 0.32, 0.0, 0.3, 0.01),
-        };
-        assert_eq!(decode(&encode(7, Some(&v))).unwrap(), (7, Some(v)));
-        assert_eq!(decode(&encode(8, None)).unwrap(), (8, None));
-        let mut bad = encode(9, Some(&v));
+        let v = Vision::new(1.25, FeatureVector::new(0.3, -0.01, 0.32, 0.0, 0.3, 0.01));
+        assert_eq!(encode(7, Some(&v)).as_bytes().len(), DATAGRAM_LEN);
+        assert_eq!(
+            decode(encode(7, Some(&v)).as_bytes()).unwrap(),
+            (7, Some(v))
+        );
+        assert_eq!(decode(encode(8, None).as_bytes()).unwrap(), (8, None));
+        let mut bad = encode(9, Some(&v)).as_bytes().to_vec();
         bad[4] = 3;
         assert!(matches!(
             decode(&bad),
             Err(VisionError::Malformed { flag: 3, .. })
         ));
         assert!(decode(&bad[..10]).is_err());
+        // A flag that promises a covariance on a short datagram, and the reverse.
+        bad[4] = 2;
+        assert!(matches!(
+            decode(&bad),
+            Err(VisionError::Malformed {
+                flag: 2,
+                len: DATAGRAM_LEN
+            })
+        ));
         let nan = Vision {
             t_capture: f64::NAN,
             ..v
         };
         assert!(matches!(
-            decode(&encode(1, Some(&nan))),
+            decode(encode(1, Some(&nan)).as_bytes()),
             Err(VisionError::NotFinite)
         ));
         assert_eq!(NoCamera.latest().unwrap(), None);
     }
 
+    #[test]
+    fn a_reading_with_its_covariance_round_trips_and_a_bad_covariance_is_named() {
+        let mut c = FeatureCovariance::from_diagonal_element(4e-8);
+        c[(0, 4)] = 1e-8;
+        c[(4, 0)] = 1e-8;
+        let v = Vision::new(2.0, FeatureVector::repeat(0.02)).with_covariance(c);
+        let d = encode(3, Some(&v));
+        assert_eq!(d.as_bytes().len(), COVARIANCE_DATAGRAM_LEN);
+        assert_eq!(d.as_bytes()[4], 2);
+        assert_eq!(decode(d.as_bytes()).unwrap(), (3, Some(v)));
+        let mut short = d.as_bytes().to_vec();
+        short[4] = 1;
+        assert!(matches!(
+            decode(&short),
+            Err(VisionError::Malformed {
+                flag: 1,
+                len: COVARIANCE_DATAGRAM_LEN
+            })
+        ));
+        let mut indefinite = c;
+        indefinite[(3, 3)] = -1e-8;
+        let d = encode(4, Some(&v.with_covariance(indefinite)));
+        let e = decode(d.as_bytes()).unwrap_err();
+        assert!(matches!(e, VisionError::Covariance(_)), "{e}");
+        assert!(e.to_string().contains("camera.covariance"), "{e}");
+    }
+
     proptest::proptest! {
         #[test]
-        fn any_bytes_decode_or_fail_without_panic(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..80)) {
+        fn any_bytes_decode_or_fail_without_panic(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..240)) {
             let _ = decode(&bytes);
         }
 
         #[test]
         fn readings_round_trip(seq in 1u32.., t in -1e6f64..1e6, f in proptest::array::uniform6(-10.0f64..10.0)) {
-            let v = Vision { t_capture: t, features: FeatureVector::from(f) };
-            proptest::prop_assert_eq!(decode(&encode(seq, Some(&v))).unwrap(), (seq, Some(v)));
+            let v = Vision::new(t, FeatureVector::from(f));
+            proptest::prop_assert_eq!(decode(encode(seq, Some(&v)).as_bytes()).unwrap(), (seq, Some(v)));
         }
     }
 }

@@ -69,6 +69,13 @@ pub struct ExtractConfig {
     /// camera at 0.5 m, seeds 0 to 19: the normalised errors' spread was 2.23 with 1); a
     /// real camera calibrates its own.
     pub covariance_scale: f64,
+    /// A floor on the covariance, m: `floor_std_m^2 I` is added to it. The six features of
+    /// a symmetric truncated cone span five dimensions, so the fit's own covariance is
+    /// singular; the floor makes it a covariance a likelihood can invert. The default,
+    /// 0.02 mm, was chosen on the same seeds: the joint normalised error
+    /// `e^T Sigma^-1 e` then averages 3.4 at 0.5 m and 4.7 at 0.8 m (5 for five calibrated
+    /// dimensions).
+    pub floor_std_m: f64,
     /// RANSAC's seed.
     pub seed: u64,
 }
@@ -77,7 +84,8 @@ impl Default for ExtractConfig {
     /// For workpiece 1 and tool 1 at about 0.5 m: a 100 mm region (the floor lies 82 mm from
     /// the mouth's centre at its edge), 3 mm plane tolerance, 256
     /// RANSAC samples, 4 mm inside the hole, a 3 mm floor band, a 10 mm tip radius; at least
-    /// 500 face, 20 rim, 30 wall and 5 floor points.
+    /// 500 face, 20 rim, 30 wall and 5 floor points; the covariance's scale 5 and floor
+    /// 0.02 mm.
     fn default() -> Self {
         Self {
             roi_radius_m: 0.1,
@@ -89,6 +97,7 @@ impl Default for ExtractConfig {
             min_points: [500, 20, 30, 5],
             max_rim_gap_rad: core::f64::consts::PI,
             covariance_scale: 5.0,
+            floor_std_m: 2e-5,
             seed: 0,
         }
     }
@@ -594,9 +603,11 @@ impl Extractor {
             jac.set_column(i, &((fu - fd) / (2.0 * step)));
         }
         let covariance = jac * sigma * jac.transpose() * c.covariance_scale;
+        let floor = c.floor_std_m * c.floor_std_m;
         Ok(Extraction {
             features,
-            covariance: (covariance + covariance.transpose()) * 0.5,
+            covariance: (covariance + covariance.transpose()) * 0.5
+                + Matrix6::from_diagonal_element(floor),
             mouth,
             axis,
             shape,

@@ -75,14 +75,25 @@ fn extract(
     )
 }
 
-/// The errors over `seeds` at `distance`: the largest feature component's error and the
-/// mean error norm, m, and the normalised errors' spread (per component, by the reported
-/// covariance). The covariance's scale was calibrated on seeds 0 to 19 at 0.5 m; the tests
-/// judge it on seeds from 100.
-fn errors(distance: f64, seeds: std::ops::Range<u64>) -> (f64, f64, f64) {
+/// The errors over `seeds` at `distance`.
+struct Errors {
+    /// The largest feature component's error, m.
+    worst: f64,
+    /// The mean error norm, m.
+    mean: f64,
+    /// The normalised errors' spread, per component by the reported variances.
+    spread: f64,
+    /// The mean joint normalised error `e^T Sigma^-1 e` (5 for a calibrated covariance of
+    /// the five dimensions the features span; the floor's sixth adds almost nothing).
+    joint: f64,
+}
+
+/// The covariance's scale was calibrated, and its floor chosen, on seeds 0 to 19 at 0.5 m;
+/// the tests judge them on seeds from 100.
+fn errors(distance: f64, seeds: std::ops::Range<u64>) -> Errors {
     let c = camera(distance, DepthNoise::kinect_v2());
     let t = truth();
-    let (mut worst, mut z2, mut n, mut sum) = (0.0f64, 0.0, 0usize, 0.0);
+    let (mut worst, mut z2, mut n, mut sum, mut joint) = (0.0f64, 0.0, 0usize, 0.0, 0.0);
     let count = seeds.end - seeds.start;
     for seed in seeds {
         let img = image(&c, &scene(None), seed);
@@ -97,36 +108,57 @@ fn errors(distance: f64, seeds: std::ops::Range<u64>) -> (f64, f64, f64) {
             z2 += (e[i] / s).powi(2);
             n += 1;
         }
+        // A covariance a likelihood can invert.
+        let chol = x
+            .covariance
+            .cholesky()
+            .unwrap_or_else(|| panic!("seed {seed}: not positive definite"));
+        joint += e.dot(&chol.solve(&e));
     }
-    (worst, sum / count as f64, (z2 / n as f64).sqrt())
+    Errors {
+        worst,
+        mean: sum / count as f64,
+        spread: (z2 / n as f64).sqrt(),
+        joint: joint / count as f64,
+    }
 }
 
 #[test]
 fn the_features_of_workpiece_1_are_fitted_from_the_default_view_with_a_calibrated_covariance() {
-    let (worst, mean, spread) = errors(0.5, 100..140);
+    let Errors {
+        worst,
+        mean,
+        spread,
+        joint,
+    } = errors(0.5, 100..140);
     eprintln!(
-        "0.5 m: worst component {:.3} mm, mean error {:.3} mm, normalised spread {spread:.2}",
+        "0.5 m: worst component {:.3} mm, mean error {:.3} mm, normalised spread {spread:.2}, \
+         joint {joint:.2}",
         worst * 1e3,
         mean * 1e3
     );
     assert!(worst < 2e-3 && mean < 0.5e-3, "{worst} {mean}");
     assert!((0.6..1.6).contains(&spread), "{spread}");
+    assert!((2.0..8.0).contains(&joint), "{joint}");
 }
 
 #[test]
 fn the_error_grows_with_distance() {
-    let (near, near_mean, _) = errors(0.5, 100..120);
-    let (far, far_mean, spread) = errors(0.8, 100..120);
+    let near = errors(0.5, 100..120);
+    let far = errors(0.8, 100..120);
     eprintln!(
-        "0.5 m: worst {:.3} mm, mean {:.3} mm; 0.8 m: worst {:.3} mm, mean {:.3} mm, spread {spread:.2}",
-        near * 1e3,
-        near_mean * 1e3,
-        far * 1e3,
-        far_mean * 1e3
+        "0.5 m: worst {:.3} mm, mean {:.3} mm; 0.8 m: worst {:.3} mm, mean {:.3} mm, spread {:.2}, joint {:.2}",
+        near.worst * 1e3,
+        near.mean * 1e3,
+        far.worst * 1e3,
+        far.mean * 1e3,
+        far.spread,
+        far.joint
     );
-    assert!(far_mean > near_mean);
-    // The covariance grows with it: the spread stays near 1 at 0.8 m too.
-    assert!((0.5..2.0).contains(&spread), "{spread}");
+    assert!(far.mean > near.mean);
+    // The covariance grows with it: the spreads stay near 1 at 0.8 m too.
+    assert!((0.5..2.0).contains(&far.spread), "{}", far.spread);
+    assert!((2.0..8.0).contains(&far.joint), "{}", far.joint);
 }
 
 #[test]

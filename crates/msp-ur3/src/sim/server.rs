@@ -620,7 +620,7 @@ impl SimServer {
         let datagram = crate::vision::encode(c.sequence, self.sim.frame().vision.as_ref());
         for to in &c.subscribers {
             // UDP: a subscriber gone away is not an error the sender sees reliably.
-            let _ = c.socket.send_to(&datagram, to);
+            let _ = c.socket.send_to(datagram.as_bytes(), to);
         }
     }
 
