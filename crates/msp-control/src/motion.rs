@@ -217,6 +217,20 @@ impl HarmonicMotion {
         self.observations
     }
 
+    /// The unit direction of motion (the platform's axis) in the task frame.
+    pub fn direction(&self) -> &Vector2<f64> {
+        &self.direction
+    }
+
+    /// The standard deviation along the direction of motion of a position observed with
+    /// covariance `covariance`, m: `sqrt(d^T covariance d)`.
+    pub fn std_along(&self, covariance: &nalgebra::Matrix2<f64>) -> f64 {
+        self.direction
+            .dot(&(covariance * self.direction))
+            .max(0.0)
+            .sqrt()
+    }
+
     /// Takes the target's position `position` observed at time `t` with standard deviation
     /// `std_m` along the direction of motion (the component across it says nothing of the
     /// motion and is dropped).
@@ -299,6 +313,22 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn an_observation_covariance_counts_along_the_motion_only() {
+        let m = HarmonicMotion::new(MotionConfig::platform(1.0, 1e-3), &Vector2::new(0.4, 0.0))
+            .unwrap();
+        let d = *m.direction();
+        assert!((d.norm() - 1.0).abs() < 1e-15);
+        // 2 mm along the motion, 3 mm across it, correlated: only d^T C d counts.
+        let across = Vector2::new(-d.y, d.x);
+        let c = d * d.transpose() * 4e-6 + across * across.transpose() * 9e-6;
+        assert!(
+            (m.std_along(&c) - 2e-3).abs() < 1e-15,
+            "{}",
+            m.std_along(&c)
+        );
+    }
 
     #[test]
     fn the_largest_displacement_std_is_the_maximum_over_the_phases() {

@@ -735,7 +735,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
         sample: Sample,
         trigger: Trigger,
         velocity: Vector2<f64>,
-        vision: Option<[f64; 6]>,
+        vision: Option<msp_types::Vision>,
     ) -> Result<()> {
         self.explorations += 1;
         self.last_exploration_t = Some(now);
@@ -747,15 +747,14 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             self.belief = FeatureBelief::new(mean, *self.belief.covariance())?;
         }
         self.belief_t = now;
-        let measurement = match vision {
-            Some(v) => {
-                Measurement::from_vision(sample.x_end, msp_types::FeatureVector::from_row_slice(&v))
-            }
+        let measurement = match &vision {
+            Some(v) => Measurement::from_reading(sample.x_end, v),
             None => Measurement {
                 x_end: sample.x_end,
                 force: sample.f_e,
                 contact: sample.contact,
                 vision: None,
+                vision_covariance: None,
             },
         };
         // An update that fails (no particle explains the measurement) keeps the prior.
@@ -1005,7 +1004,7 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> Controller<N, 2> for MspController<
                     Sample::of(frame),
                     Trigger::Vision,
                     frame.xd_end,
-                    Some(vector6(&v.features)),
+                    Some(v),
                 )?;
             } else if let Some((sample, trigger, velocity)) = self.detect(frame) {
                 self.explore(frame.t, sample, trigger, velocity, None)?;
@@ -1167,7 +1166,15 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             .filter(|v| self.last_motion_vision != Some(v.t_capture))
         {
             self.last_motion_vision = Some(v.t_capture);
-            let sigma = self.config.estimator.vision.sigma_v_m;
+            // B's uncertainty along the motion: the image's when the reading carries it and
+            // the estimator takes the image's Sigma, sigma_v otherwise.
+            let vision = &self.config.estimator.vision;
+            let sigma = match (vision.sigma, &v.covariance) {
+                (msp_estimate::VisionSigma::Image, Some(c)) => motion
+                    .std_along(&c.fixed_view::<2, 2>(2, 2).into_owned())
+                    .max(f64::MIN_POSITIVE),
+                _ => vision.sigma_v_m,
+            };
             let b = Vector2::new(v.features[2], v.features[3]);
             motion.observe(v.t_capture, &b, sigma)?;
             observed = true;

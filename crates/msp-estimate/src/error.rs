@@ -32,6 +32,19 @@ pub enum EstimateError {
         /// none is a number).
         max_log_weight: f64,
     },
+    /// A camera reading updated in closed form ([`crate::conjugate`]) lies beyond the
+    /// outlier gate: its Mahalanobis distance from the predicted belief is more than the
+    /// vision config's `gate_sigmas`. The caller keeps its prior.
+    #[error(
+        "the camera's reading is {mahalanobis:.1} standard deviations from the belief, beyond \
+         the outlier gate of {gate:.1}"
+    )]
+    ReadingOutsideGate {
+        /// The reading's Mahalanobis distance from the predicted belief.
+        mahalanobis: f64,
+        /// The gate.
+        gate: f64,
+    },
     /// A sampler's target gave a non-finite log-density or gradient at the starting point.
     #[error("the target's {what} is not finite at the starting point (value {value})")]
     TargetNotFinite {

@@ -255,6 +255,36 @@ impl Estimator {
         }
         touch |= extra_touch;
         vision |= extra_vision;
+        if let (Integration::Product, false, false, Some((v, sigma))) = (
+            self.config.integration,
+            touch,
+            extra_vision,
+            self.vision.image_reading(),
+        ) && self.config.vision.exact_update
+            && let Some(u) =
+                crate::conjugate::gaussian_reading(&predicted, v, sigma, self.config.floor_std_m)?
+        {
+            // A camera reading with its own Sigma alone: the product's posterior in closed
+            // form (no particles drawn; as if infinitely many, equally weighted), behind an
+            // outlier gate on its distance from the prediction.
+            let gate = self.config.vision.gate_sigmas;
+            if u.mahalanobis > gate {
+                return Err(EstimateError::ReadingOutsideGate {
+                    mahalanobis: u.mahalanobis,
+                    gate,
+                });
+            }
+            let n = self.particles.len() as f64;
+            return Ok(Estimate {
+                belief: u.belief,
+                effective_sample_size: n,
+                max_weight: 1.0 / n,
+                log_normaliser: n.ln() + u.log_evidence,
+                acceptance_rate: None,
+                touch: false,
+                vision: true,
+            });
+        }
         if !touch && !vision {
             // Nothing to integrate in (11): the posterior is the predicted prior itself. Sampling
             // and refitting it would only add Monte Carlo noise, so it is returned exactly.

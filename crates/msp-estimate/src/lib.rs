@@ -49,6 +49,7 @@
 //! ```
 
 pub mod config;
+pub mod conjugate;
 pub mod diagnostics;
 pub mod error;
 pub mod estimator;
@@ -69,7 +70,7 @@ pub use error::{EstimateError, Result};
 pub use estimator::{Estimate, Estimator};
 pub use hmc::{Hmc, HmcConfig};
 pub use integration::Integration;
-pub use likelihood::{Channel, Likelihood, PositionModel};
+pub use likelihood::{Channel, Likelihood, PositionModel, VisionSigma};
 pub use measurement::Measurement;
 pub use sampling::{SamplerConfig, SamplerKind};
 pub use target::{GaussianTarget, StandardGaussian, Target};

@@ -3,7 +3,7 @@
 //! feature estimate `X_e,vision` (3.1.5) when there is one.
 
 use msp_types::error::{check_all_finite, check_positive};
-use msp_types::{Contact, FeatureVector, SensorFrame, WallClassifier};
+use msp_types::{Contact, FeatureCovariance, FeatureVector, SensorFrame, Vision, WallClassifier};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -24,6 +24,10 @@ pub struct Measurement {
     /// The camera's feature estimate `X_e,vision` as `[A1, A2, B1, B2, C1, C2]`, m, when a
     /// frame arrived. Whether it counts is decided by (10): only while `d_r > d_v`.
     pub vision: Option<FeatureVector>,
+    /// The covariance of `vision`'s error, m^2, when the camera reported one (the vision
+    /// likelihood's `Sigma` of (10) then comes from the image).
+    #[serde(default)]
+    pub vision_covariance: Option<FeatureCovariance>,
 }
 
 impl Measurement {
@@ -44,16 +48,26 @@ impl Measurement {
             force,
             contact,
             vision: None,
+            vision_covariance: None,
         })
     }
 
-    /// A camera frame without contact.
+    /// A camera frame without contact (features alone).
     pub fn from_vision(x_end: Vector2<f64>, features: FeatureVector) -> Self {
         Self {
             x_end,
             force: Vector2::zeros(),
             contact: None,
             vision: Some(features),
+            vision_covariance: None,
+        }
+    }
+
+    /// A camera reading without contact: its features, and its covariance when it has one.
+    pub fn from_reading(x_end: Vector2<f64>, reading: &Vision) -> Self {
+        Self {
+            vision_covariance: reading.covariance,
+            ..Self::from_vision(x_end, reading.features)
         }
     }
 
@@ -69,6 +83,7 @@ impl Measurement {
             force: frame.f_e,
             contact: frame.contact,
             vision: frame.vision.map(|v| v.features),
+            vision_covariance: frame.vision.and_then(|v| v.covariance),
         })
     }
 
@@ -78,12 +93,16 @@ impl Measurement {
     /// # Errors
     /// `NonFinite` naming `measurement.x_end[i]`, `measurement.force[i]` or
     /// `measurement.vision[i]`; `OutOfRange` naming `measurement.force` for a zero force with
-    /// a contact.
+    /// a contact; `NonFinite` or `NotPositiveDefinite` naming `measurement.vision_covariance`
+    /// when the camera's covariance is not one.
     pub fn validate(&self) -> Result<()> {
         check_all_finite("measurement.x_end", self.x_end.iter())?;
         check_all_finite("measurement.force", self.force.iter())?;
         if let Some(v) = &self.vision {
             check_all_finite("measurement.vision", v.iter())?;
+        }
+        if let Some(c) = &self.vision_covariance {
+            msp_types::check_covariance("measurement.vision_covariance", c)?;
         }
         if self.contact.is_some() {
             check_positive("measurement.force", self.force.norm())?;
@@ -135,5 +154,37 @@ mod tests {
         assert_eq!(m.x_end, f.x_end);
         f.f_e[0] = f64::NAN;
         assert!(Measurement::from_frame(&f).is_err());
+    }
+
+    #[test]
+    fn a_reading_brings_its_covariance_and_a_bad_one_is_named() {
+        let features = FeatureVector::repeat(0.01);
+        let sigma = FeatureCovariance::from_diagonal_element(1e-8);
+        let reading = Vision::new(0.2, features).with_covariance(sigma);
+        let m = Measurement::from_reading(Vector2::new(-0.1, 0.0), &reading);
+        assert_eq!(m.vision, Some(features));
+        assert_eq!(m.vision_covariance, Some(sigma));
+        assert!(m.validate().is_ok());
+        let mut f = SensorFrame::<4, 2>::zeroed(0.3);
+        f.vision = Some(reading);
+        assert_eq!(
+            Measurement::from_frame(&f).unwrap().vision_covariance,
+            Some(sigma)
+        );
+        let plain = Measurement::from_reading(Vector2::zeros(), &Vision::new(0.2, features));
+        assert_eq!(plain.vision_covariance, None);
+        let mut bad = m;
+        bad.vision_covariance = Some(-sigma);
+        let e = bad.validate().unwrap_err();
+        assert!(
+            e.to_string().contains("measurement.vision_covariance"),
+            "{e}"
+        );
+        bad.vision_covariance = Some(FeatureCovariance::repeat(f64::INFINITY));
+        let e = bad.validate().unwrap_err();
+        assert!(
+            e.to_string().contains("measurement.vision_covariance[0]"),
+            "{e}"
+        );
     }
 }

@@ -157,6 +157,7 @@ fn seat_and_frames() {
         force: Vector2::new(-6.0, 0.1),
         contact: Some(Contact::Seat),
         vision: None,
+        vision_covariance: None,
     };
     let e = est.update(&prior, &m, &mut rng).unwrap();
     assert!(e.touch && !e.vision);

@@ -294,3 +294,167 @@ fn a_shared_translation_walk_moves_the_triangle_without_deforming_it() {
     let v = (lateral.transpose() * s * lateral)[(0, 0)];
     assert!((v - (4e-6 + 1e-10 / 3.0)).abs() < 1e-15, "{v}");
 }
+
+/// A depth camera's own covariance as the vision likelihood's `Sigma`: weighted particles
+/// agree with the closed-form Gaussian posterior `mu + P (P + S)^-1 (v - mu)` (the predicted
+/// prior `P` against the reading's `S`), which the estimator takes by default; a reading sure
+/// only across the hole moves the belief across it and hardly along it, where the constant
+/// `sigma_v` would move both.
+#[test]
+fn the_image_covariance_weights_the_camera_as_the_closed_form_posterior() {
+    use msp_estimate::likelihood::VisionConfig;
+    use msp_types::FeatureCovariance;
+    let truth = workpiece();
+    // The prior 3 mm off in both axes; the camera reports the truth.
+    let prior = shifted_prior(&truth, Vector2::new(3e-3, 3e-3), 3e-3, 0.5e-3);
+    // Sure across the hole (0.4 mm), unsure along it (6 mm), as an oblique view can be.
+    let s = FeatureCovariance::from_diagonal(&FeatureVector::new(
+        36e-6, 0.16e-6, 36e-6, 0.16e-6, 36e-6, 0.16e-6,
+    ));
+    let mut m = Measurement::from_vision(Vector2::new(-0.3, 0.0), truth.to_vector());
+    m.vision_covariance = Some(s);
+    let particles = EstimatorConfig {
+        particles: 4000,
+        integration: Integration::Product,
+        sampler: msp_estimate::SamplerConfig {
+            kind: SamplerKind::Exact,
+            ..Default::default()
+        },
+        vision: VisionConfig {
+            exact_update: false,
+            ..Default::default()
+        },
+        ..EstimatorConfig::default()
+    };
+    let mut est = Estimator::new(particles).unwrap();
+    let e = est
+        .update(&prior, &m, &mut ChaCha8Rng::seed_from_u64(21))
+        .unwrap();
+    assert!(e.vision && e.effective_sample_size < 1000.0);
+    let mut exact = Estimator::new(EstimatorConfig {
+        vision: VisionConfig::default(),
+        ..particles
+    })
+    .unwrap();
+    let x = exact
+        .update(&prior, &m, &mut ChaCha8Rng::seed_from_u64(21))
+        .unwrap();
+    assert!(x.vision && x.acceptance_rate.is_none());
+    // The closed form, computed here on its own.
+    let p = prior.covariance() + est.sigma_delta();
+    let v = truth.to_vector();
+    let closed = prior.mean() + p * (p + s).try_inverse().unwrap() * (v - prior.mean());
+    assert!(
+        (x.mean() - closed).amax() < 1e-9,
+        "{} against {closed}",
+        x.mean()
+    );
+    let got = target(e.mean()) - truth.b();
+    let want = target(&closed) - truth.b();
+    eprintln!(
+        "image Sigma: B error {:.3} / {:.3} mm by particles, {:.3} / {:.3} mm exactly, ESS {:.0}",
+        got[0] * 1e3,
+        got[1] * 1e3,
+        want[0] * 1e3,
+        want[1] * 1e3,
+        e.effective_sample_size
+    );
+    for k in 0..2 {
+        assert!(
+            (got[k] - want[k]).abs() < 0.25e-3,
+            "axis {k}: {got} against {want}"
+        );
+    }
+    // The covariances agree too: the particles' spread of B across the hole is the exact one's.
+    let (pv, xv) = (e.belief.covariance()[(3, 3)], x.belief.covariance()[(3, 3)]);
+    assert!((pv / xv - 1.0).abs() < 0.3, "{pv} against {xv}");
+    // Across the hole the error shrinks below 0.1 mm; along it more than 1.2 of the 3 mm stay
+    // (three depth coordinates of 6 mm each weigh like one of 3.5 mm).
+    assert!(want[1].abs() < 0.1e-3 && want[0] > 1.2e-3, "{want}");
+
+    // The constant sigma_v (2 mm) pulls both axes alike.
+    let mut constant = Estimator::new(EstimatorConfig {
+        vision: VisionConfig {
+            sigma: msp_estimate::VisionSigma::Constant,
+            ..Default::default()
+        },
+        ..particles
+    })
+    .unwrap();
+    let c = constant
+        .update(&prior, &m, &mut ChaCha8Rng::seed_from_u64(21))
+        .unwrap();
+    let gc = target(c.mean()) - truth.b();
+    eprintln!(
+        "constant sigma_v: B error {:.3} / {:.3} mm",
+        gc[0] * 1e3,
+        gc[1] * 1e3
+    );
+    assert!(
+        gc[0] < want[0] - 0.5e-3 && gc[1] > want[1] + 0.2e-3,
+        "{gc} against {want}"
+    );
+}
+
+/// An image much surer than the belief (0.05 mm against 3 mm): no particle lands where the
+/// likelihood is, so weighting them fails or leaves a few carrying everything; the exact
+/// update moves the belief onto the image. A reading far outside the belief is gated.
+#[test]
+fn a_sure_image_is_taken_exactly_where_particles_cannot_and_an_outlier_is_gated() {
+    use msp_estimate::EstimateError;
+    use msp_estimate::likelihood::VisionConfig;
+    use msp_types::FeatureCovariance;
+    let truth = workpiece();
+    let prior = shifted_prior(&truth, Vector2::new(2e-3, 3e-3), 3e-3, 0.5e-3);
+    let s = FeatureCovariance::identity() * (50e-6f64).powi(2);
+    let mut m = Measurement::from_vision(Vector2::new(-0.3, 0.0), truth.to_vector());
+    m.vision_covariance = Some(s);
+    let config = EstimatorConfig {
+        integration: Integration::Product,
+        ..EstimatorConfig::default()
+    };
+    let mut particles = Estimator::new(EstimatorConfig {
+        vision: VisionConfig {
+            exact_update: false,
+            ..Default::default()
+        },
+        ..config
+    })
+    .unwrap();
+    match particles.update(&prior, &m, &mut ChaCha8Rng::seed_from_u64(8)) {
+        Err(EstimateError::NoParticleExplainsMeasurement { .. }) => {}
+        Ok(e) => assert!(
+            e.effective_sample_size < 3.0 && (target(e.mean()) - truth.b()).norm() > 0.1e-3,
+            "ESS {}, error {:.3} mm",
+            e.effective_sample_size,
+            (target(e.mean()) - truth.b()).norm() * 1e3
+        ),
+        Err(e) => panic!("{e}"),
+    }
+    let mut exact = Estimator::new(config).unwrap();
+    let e = exact
+        .update(&prior, &m, &mut ChaCha8Rng::seed_from_u64(8))
+        .unwrap();
+    assert!(
+        (target(e.mean()) - truth.b()).norm() < 0.06e-3,
+        "{}",
+        e.mean()
+    );
+    // 25 mm off, 22 mm from the belief whose shared translation has 3 mm on each corner
+    // (5.2 mm for the three together): about 7.3 standard deviations, beyond the gate of 6,
+    // so the prior is kept; 15 mm off (4 standard deviations) is taken.
+    m.vision = Some(truth.translated(&Vector2::new(0.0, 0.025)).to_vector());
+    let err = exact
+        .update(&prior, &m, &mut ChaCha8Rng::seed_from_u64(8))
+        .unwrap_err();
+    assert!(
+        matches!(err, EstimateError::ReadingOutsideGate { mahalanobis, gate } if mahalanobis > gate && gate == 6.0),
+        "{err}"
+    );
+    m.vision = Some(truth.translated(&Vector2::new(0.0, 0.015)).to_vector());
+    assert!(
+        exact
+            .update(&prior, &m, &mut ChaCha8Rng::seed_from_u64(8))
+            .is_ok()
+    );
+}

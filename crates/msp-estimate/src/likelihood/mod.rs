@@ -25,7 +25,7 @@ pub use position::{
     perpendicular_residuals, perpendicular_residuals_in, sum_of_distances_residual,
     sum_of_distances_residual_in,
 };
-pub use vision::{VisionConfig, VisionLikelihood};
+pub use vision::{VisionConfig, VisionLikelihood, VisionSigma};
 
 use msp_types::{FeatureBelief, FeatureVector};
 

@@ -581,6 +581,7 @@ mod tests {
             force: n * 6.0,
             contact: Some(Contact::Wall(Wall::Ab)),
             vision: None,
+            vision_covariance: None,
         };
         let mut l = Perpendicular::new(20e-6, 0.0)
             .unwrap()

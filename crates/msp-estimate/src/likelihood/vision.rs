@@ -3,12 +3,17 @@
 //! While the camera sees the hole (`d_r > d_v`, with `d_r` the distance from the tool end to
 //! the prior's target `B` -- "the target position of the uncertain object at the previous
 //! moment"), the likelihood is the *unnormalised* Gaussian
-//! `exp(-|z - X_e,vision|^2 / (2 sigma_v^2))` (at most 1, the brief's reading of (10)). When
-//! occluded (`d_r <= d_v`) or without a camera frame the model has no reading: (11) as written
-//! then uses a vision term of 0, the Bayesian product a factor of 1 ([`crate::Integration`]).
+//! `exp(-(z - X_e,vision)^T Sigma^-1 (z - X_e,vision) / 2)` (at most 1, the brief's reading of
+//! (10)). `Sigma` is the image's: the covariance a depth camera's feature fit reports with its
+//! reading ([`msp_types::Vision::covariance`]), so a frame that saw the hole badly counts for
+//! less. A reading without one (a camera that reports features alone), or
+//! [`VisionSigma::Constant`] (the paper's reading: one `sigma_v` for every coordinate and
+//! frame), takes `Sigma = sigma_v^2 I`. When occluded (`d_r <= d_v`) or without a camera frame
+//! the model has no reading: (11) as written then uses a vision term of 0, the Bayesian product
+//! a factor of 1 ([`crate::Integration`]).
 
 use msp_types::error::check_positive;
-use msp_types::{FeatureBelief, FeatureVector};
+use msp_types::{FeatureBelief, FeatureCovariance, FeatureVector};
 use serde::{Deserialize, Serialize};
 
 use super::{Channel, Likelihood};
@@ -16,24 +21,51 @@ use crate::error::Result;
 use crate::measurement::Measurement;
 use crate::particle;
 
+/// Where the vision likelihood's `Sigma` of (10) comes from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VisionSigma {
+    /// The reading's own covariance when it carries one (a depth camera's fit), else
+    /// `sigma_v^2 I` (the default).
+    #[default]
+    Image,
+    /// `sigma_v^2 I` for every reading, as the paper's (10) (one `sigma_v` for all frames).
+    Constant,
+}
+
 /// Vision-likelihood settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VisionConfig {
-    /// `sigma_v` of (10): the standard deviation of each reported coordinate, m. Default 2 mm
+    /// `sigma_v` of (10): the standard deviation of each reported coordinate, m, for a reading
+    /// without a covariance (or every reading, with [`VisionSigma::Constant`]). Default 2 mm
     /// (a depth camera of the Kinect 2 class at about 1 m; the paper gives no value).
     pub sigma_v_m: f64,
     /// `d_v`: the smallest tool-to-target distance at which the camera is not occluded, m.
     /// Default 0.1 m (the paper gives no value).
     pub d_v_m: f64,
+    /// Where `Sigma` comes from (default [`VisionSigma::Image`]).
+    pub sigma: VisionSigma,
+    /// With the Bayesian product, a camera reading that carries its own `Sigma` (and no
+    /// contact) updates the belief in closed form ([`crate::conjugate`]) instead of through
+    /// weighted particles (default true; false weights particles by it, as every other term).
+    pub exact_update: bool,
+    /// The exact update's outlier gate: a reading more than this many standard deviations
+    /// from the predicted belief (its Mahalanobis distance under `P + Sigma`) is rejected and
+    /// the prior kept. Default 6 (a chi-square of 36 on 6 degrees of freedom: one reading in
+    /// about 200 000 of a calibrated camera).
+    pub gate_sigmas: f64,
 }
 
 impl Default for VisionConfig {
-    /// `sigma_v = 2 mm`, `d_v = 0.1 m`.
+    /// `sigma_v = 2 mm`, `d_v = 0.1 m`, `Sigma` from the image, updated exactly.
     fn default() -> Self {
         Self {
             sigma_v_m: 2e-3,
             d_v_m: 0.1,
+            sigma: VisionSigma::Image,
+            exact_update: true,
+            gate_sigmas: 6.0,
         }
     }
 }
@@ -42,10 +74,12 @@ impl VisionConfig {
     /// Checks every field.
     ///
     /// # Errors
-    /// `OutOfRange`/`NonFinite` naming `vision.sigma_v_m` or `vision.d_v_m`.
+    /// `OutOfRange`/`NonFinite` naming `vision.sigma_v_m`, `vision.d_v_m` or
+    /// `vision.gate_sigmas`.
     pub fn validate(&self) -> Result<()> {
         check_positive("vision.sigma_v_m", self.sigma_v_m)?;
         check_positive("vision.d_v_m", self.d_v_m)?;
+        check_positive("vision.gate_sigmas", self.gate_sigmas)?;
         Ok(())
     }
 }
@@ -55,7 +89,13 @@ impl VisionConfig {
 pub struct VisionLikelihood {
     inv_two_var: f64,
     d_v: f64,
+    sigma: VisionSigma,
     reading: Option<FeatureVector>,
+    /// `L^-1 / sqrt(2)` for the reading's `Sigma = L L^T` (lower triangular), when it has one:
+    /// the log-likelihood is `-|W (z - v)|^2`.
+    whiten: Option<FeatureCovariance>,
+    /// The reading's own `Sigma`, when it is used.
+    image_sigma: Option<FeatureCovariance>,
 }
 
 impl VisionLikelihood {
@@ -68,7 +108,10 @@ impl VisionLikelihood {
         Ok(Self {
             inv_two_var: 0.5 / (config.sigma_v_m * config.sigma_v_m),
             d_v: config.d_v_m,
+            sigma: config.sigma,
             reading: None,
+            whiten: None,
+            image_sigma: None,
         })
     }
 
@@ -77,8 +120,8 @@ impl VisionLikelihood {
         d_r > self.d_v
     }
 
-    /// `p(X_e,vision | z)` of (10) for a given camera estimate and distance `d_r`: the
-    /// unnormalised Gaussian while visible, exactly 0 when occluded.
+    /// `p(X_e,vision | z)` of (10) for a given camera estimate (with `Sigma = sigma_v^2 I`) and
+    /// distance `d_r`: the unnormalised Gaussian while visible, exactly 0 when occluded.
     pub fn likelihood_at(&self, z: &FeatureVector, vision: &FeatureVector, d_r: f64) -> f64 {
         if self.visible(d_r) {
             (-(z - vision).norm_squared() * self.inv_two_var).exp()
@@ -86,6 +129,30 @@ impl VisionLikelihood {
             0.0
         }
     }
+
+    /// Whether the prepared reading's `Sigma` is its own covariance (not `sigma_v^2 I`).
+    pub fn uses_image_sigma(&self) -> bool {
+        self.image_reading().is_some()
+    }
+
+    /// The prepared reading and its own `Sigma`, when it counts and `Sigma` is the image's.
+    pub fn image_reading(&self) -> Option<(&FeatureVector, &FeatureCovariance)> {
+        match (&self.reading, &self.whiten, &self.image_sigma) {
+            (Some(v), Some(_), Some(s)) => Some((v, s)),
+            _ => None,
+        }
+    }
+}
+
+/// `L^-1 / sqrt(2)` for `Sigma = L L^T`, or `None` when `Sigma` has no Cholesky factor.
+fn whitening(sigma: &FeatureCovariance) -> Option<FeatureCovariance> {
+    let l = sigma.cholesky()?.l();
+    let mut w = FeatureCovariance::identity() * std::f64::consts::FRAC_1_SQRT_2;
+    // Forward substitution column by column: L W = I / sqrt(2).
+    if !l.solve_lower_triangular_mut(&mut w) {
+        return None;
+    }
+    Some(w)
 }
 
 impl Likelihood for VisionLikelihood {
@@ -96,14 +163,31 @@ impl Likelihood for VisionLikelihood {
     fn prepare(&mut self, m: &Measurement, prior: &FeatureBelief) -> bool {
         let d_r = (m.x_end - particle::b(prior.mean())).norm();
         self.reading = m.vision.filter(|_| self.visible(d_r));
+        (self.whiten, self.image_sigma) = match (self.sigma, &m.vision_covariance) {
+            (VisionSigma::Image, Some(c)) if self.reading.is_some() => (whitening(c), Some(*c)),
+            _ => (None, None),
+        };
         self.reading.is_some()
     }
 
     #[inline]
     fn log_likelihood(&self, z: &FeatureVector) -> f64 {
-        match &self.reading {
-            Some(v) => -(z - v).norm_squared() * self.inv_two_var,
-            None => f64::NEG_INFINITY,
+        match (&self.reading, &self.whiten) {
+            (Some(v), Some(w)) => {
+                // W is lower triangular: only its 21 entries on and below the diagonal count.
+                let d = z - v;
+                let mut sum = 0.0;
+                for i in 0..6 {
+                    let mut e = 0.0;
+                    for j in 0..=i {
+                        e += w[(i, j)] * d[j];
+                    }
+                    sum += e * e;
+                }
+                -sum
+            }
+            (Some(v), None) => -(z - v).norm_squared() * self.inv_two_var,
+            (None, _) => f64::NEG_INFINITY,
         }
     }
 }
@@ -154,5 +238,72 @@ mod tests {
                 .to_string()
                 .contains("vision.d_v_m")
         );
+    }
+
+    /// The image's `Sigma` against the closed form `-(d^T Sigma^-1 d) / 2` (an independent
+    /// inverse), and the constant `sigma_v` when the reading has none or the config says so.
+    #[test]
+    fn the_image_sigma_is_the_mahalanobis_distance() {
+        let v = FeatureVector::new(0.0, 0.01, 0.08, 0.0, 0.0, -0.01);
+        let prior = FeatureBelief::diagonal(v, FeatureVector::repeat(1e-3)).unwrap();
+        // A correlated covariance: B sure along the axis, the corners less sure, A and C
+        // correlated laterally (a rim fit).
+        let mut sigma = FeatureCovariance::from_diagonal(&FeatureVector::new(
+            4e-7, 9e-8, 1e-8, 2.5e-7, 4e-7, 9e-8,
+        ));
+        sigma[(1, 5)] = 5e-8;
+        sigma[(5, 1)] = 5e-8;
+        sigma[(0, 2)] = -1e-8;
+        sigma[(2, 0)] = -1e-8;
+        let mut m = Measurement::from_vision(nalgebra::Vector2::new(-0.2, 0.0), v);
+        m.vision_covariance = Some(sigma);
+        let mut l = VisionLikelihood::new(&VisionConfig::default()).unwrap();
+        assert!(l.prepare(&m, &prior));
+        assert!(l.uses_image_sigma());
+        let p = sigma.try_inverse().unwrap();
+        for d in [
+            FeatureVector::new(1e-3, 0.0, 0.0, 0.0, 0.0, 0.0),
+            FeatureVector::new(0.0, -2e-4, 1e-4, 3e-4, 0.0, 5e-4),
+            FeatureVector::repeat(-7e-4),
+        ] {
+            let expected = -0.5 * (d.transpose() * p * d)[0];
+            let got = l.log_likelihood(&(v + d));
+            assert!(
+                (got - expected).abs() <= 1e-9 * expected.abs(),
+                "{got} {expected}"
+            );
+        }
+        assert_eq!(l.log_likelihood(&v), 0.0);
+
+        // The paper's constant sigma_v ignores the covariance.
+        let constant = VisionConfig {
+            sigma: VisionSigma::Constant,
+            ..VisionConfig::default()
+        };
+        let mut c = VisionLikelihood::new(&constant).unwrap();
+        assert!(c.prepare(&m, &prior));
+        assert!(!c.uses_image_sigma());
+        let d = FeatureVector::repeat(1e-3);
+        assert!((c.log_likelihood(&(v + d)) + 6e-6 / 8e-6).abs() < 1e-12);
+        // A reading without a covariance takes sigma_v too.
+        m.vision_covariance = None;
+        assert!(l.prepare(&m, &prior));
+        assert!(!l.uses_image_sigma());
+        assert!((l.log_likelihood(&(v + d)) + 6e-6 / 8e-6).abs() < 1e-12);
+        // Occluded: no reading, whatever the covariance.
+        m.vision_covariance = Some(sigma);
+        m.x_end = nalgebra::Vector2::new(0.05, 0.0);
+        assert!(!l.prepare(&m, &prior));
+        assert!(!l.uses_image_sigma());
+        assert_eq!(l.log_likelihood(&v), f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn the_sigma_source_reads_from_config_files() {
+        let c: VisionConfig = serde_json::from_str(r#"{"sigma": "constant"}"#).unwrap();
+        assert_eq!(c.sigma, VisionSigma::Constant);
+        let c: VisionConfig = serde_json::from_str("{}").unwrap();
+        assert_eq!(c.sigma, VisionSigma::Image);
+        assert!(serde_json::from_str::<VisionConfig>(r#"{"sigma": "exact"}"#).is_err());
     }
 }
