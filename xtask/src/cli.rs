@@ -62,6 +62,7 @@ usage: cargo xtask scenarios [OPTIONS]
 
 options:
   --quick               the small CI matrix (scenarios/quick.toml) instead of the default
+  --full                the full matrix: the default and the rows of scenarios/full.toml
   --config FILE         a TOML scenario file instead of the built-in matrix
   --filter TEXT         only scenarios whose name or study contains TEXT
   --seeds N             N seeds per grid point instead of the file's
@@ -236,6 +237,8 @@ impl Default for Ur3SimArgs {
 pub struct ScenariosArgs {
     /// The small CI matrix.
     pub quick: bool,
+    /// The full matrix (the default and `scenarios/full.toml`).
+    pub full: bool,
     /// A scenario file instead of the built-in matrix.
     pub config: Option<PathBuf>,
     /// Filter, seeds, shard and plant-step divisor.
@@ -660,6 +663,7 @@ fn scenarios(
     let e = |err: lexopt::Error| err.to_string();
     let mut a = ScenariosArgs {
         quick: false,
+        full: false,
         config: None,
         selection: Selection::default(),
         threads: None,
@@ -670,6 +674,7 @@ fn scenarios(
         match arg {
             Long("help") | Short('h') => return Ok(None),
             Long("quick") => a.quick = true,
+            Long("full") => a.full = true,
             Long("config") => a.config = Some(PathBuf::from(p.value().map_err(e)?)),
             Long("filter") => a.selection.filter = Some(text(p.value().map_err(e)?, "--filter")?),
             Long("seeds") => a.selection.seeds = Some(positive(p.value().map_err(e)?, "--seeds")?),
@@ -695,9 +700,20 @@ fn scenarios(
             other => return Err(unexpected(other, SCENARIOS_USAGE)),
         }
     }
-    if a.quick && a.config.is_some() {
+    let named: Vec<&str> = [
+        (a.quick, "--quick"),
+        (a.full, "--full"),
+        (a.config.is_some(), "--config"),
+    ]
+    .iter()
+    .filter(|(on, _)| *on)
+    .map(|(_, flag)| *flag)
+    .collect();
+    if named.len() > 1 {
         return Err(format!(
-            "--quick and --config name two matrices: give one\n\n{SCENARIOS_USAGE}"
+            "{} name {} matrices: give one\n\n{SCENARIOS_USAGE}",
+            named.join(" and "),
+            if named.len() == 2 { "two" } else { "three" }
         ));
     }
     Ok(Some(a))
@@ -741,6 +757,7 @@ mod tests {
         // Every option of scenarios is in its help.
         for flag in [
             "--quick",
+            "--full",
             "--config",
             "--filter",
             "--seeds",
@@ -979,6 +996,7 @@ mod tests {
             ),
             ("scenarios --shard 3/2", "--shard"),
             ("scenarios --quick --config f.toml", "--quick and --config"),
+            ("scenarios --full --quick", "--quick and --full name two"),
             ("test now", "unexpected argument `now`"),
             ("props 10 20", "unexpected argument `20`"),
             ("props -5", "unknown option `-5`"),

@@ -107,12 +107,22 @@ pub fn scenarios(args: &ScenariosArgs, root: &Path) -> Result<(), String> {
             config::QUICK_MATRIX.to_owned(),
             "scenarios/quick.toml".into(),
         ),
+        // The manifest records both files' text.
+        None if args.full => (
+            format!("{}\n{}", config::DEFAULT_MATRIX, config::FULL_MATRIX_EXTRA),
+            "scenarios/default.toml + scenarios/full.toml".into(),
+        ),
         None => (
             config::DEFAULT_MATRIX.to_owned(),
             "scenarios/default.toml".into(),
         ),
     };
-    let parsed = config::parse(&text, &name).map_err(|e| e.to_string())?;
+    let parsed = if args.full && file.is_none() {
+        config::parse_full()
+    } else {
+        config::parse(&text, &name)
+    }
+    .map_err(|e| e.to_string())?;
     let runs = config::select(&parsed, &selection).map_err(|e| e.to_string())?;
     // The whole selection's run count, for the manifest that lets merge check the shards.
     let total = match selection.shard {

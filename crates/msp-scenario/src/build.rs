@@ -70,10 +70,20 @@ pub fn world_config(spec: &RunSpec) -> WorldConfig {
     wc.sensors.camera.noise_std_m = spec.vision_noise_mm * 1e-3;
     wc.sensors.camera.dropout_probability = spec.vision_dropout;
     if spec.camera == crate::spec::CameraKind::Depth {
-        // The Kinect v2-like camera at its default pose, 0.5 m from the mouth at rest.
-        wc.sensors.camera.depth = Some(msp_plant::DepthCameraConfig::kinect_default(
-            Vector2::from(wc.object.rim_center_m),
-        ));
+        // The Kinect v2-like camera at its default pose (0.5 m from the mouth at rest, 15
+        // degrees off the axis), or as far and as noisy as the spec says.
+        let mouth = Vector2::from(wc.object.rim_center_m);
+        let mut depth = msp_plant::DepthCameraConfig::kinect_default(mouth);
+        let distance_mm = spec
+            .camera_distance_mm
+            .unwrap_or(crate::spec::DEFAULT_CAMERA_DISTANCE_MM);
+        depth.camera_in_task =
+            msp_plant::depth_camera::oblique_pose(mouth, distance_mm * 1e-3, 15f64.to_radians());
+        depth.noise.sigma_at_1m_m = spec
+            .depth_noise_mm
+            .unwrap_or(crate::spec::DEFAULT_DEPTH_NOISE_MM)
+            * 1e-3;
+        wc.sensors.camera.depth = Some(depth);
     }
     if let Ok(t) = task(&s) {
         wc.task = t;
@@ -217,6 +227,7 @@ pub fn msp_config(spec: &RunSpec) -> MspConfig {
     config.estimator.position.contact_offset_m = 0.0;
     config.estimator.position.contact_compliance_m_per_n = 1.0 / s.contact_stiffness_n_m;
     config.estimator.vision.sigma_v_m = (spec.vision_noise_mm * 1e-3).max(1e-4);
+    config.estimator.vision.sigma = spec.vision_sigma;
     config.estimator.integration = match spec.weighting {
         Weighting::AsPrinted => Integration::Weighted,
         Weighting::Product => Integration::Product,

@@ -25,7 +25,8 @@
 //! and the grid fields `method`, `setting`, `robot` (`planar`, `ur3_cb3`, `ur3e`), `workpiece`, `initial_error_mm`, `error_axis`,
 //! `amplitude_mm`, `frequency_hz`, `duration_s`, `standoff_mm`, `clear_of_occlusion`, `start`,
 //! `placement`,
-//! `uncertainty`, `observe_motion`, `fault`, `inertia`, `camera`, `mac`, `itc`, `weighting`,
+//! `uncertainty`, `observe_motion`, `fault`, `inertia`, `camera`, `camera_distance_mm`,
+//! `depth_noise_mm`, `vision_sigma`, `mac`, `itc`, `weighting`,
 //! `sampler`, `vision_noise_mm`, `vision_dropout`, `ft_noise_n`, `ft_bias_n`, and the
 //! overrides of the methods' tuned parameters `approach_speed_mm_s`, `vi_rate_per_s`,
 //! `spiral_pitch_mm`, and the overrides of the setting's `control_period_ms`,
@@ -48,13 +49,52 @@ use toml::Spanned;
 use crate::error::{Result, ScenarioError};
 use crate::spec::{
     CameraKind, ErrorAxis, Fault, Inertia, Method, Placement, RobotKind, RunSpec, Sampler, Setting,
-    Start, Study, Uncertainty, Weighting, Workpiece,
+    Start, Study, Uncertainty, VisionSigma, Weighting, Workpiece,
 };
 
 /// The default matrix, as shipped (`scenarios/default.toml`).
 pub const DEFAULT_MATRIX: &str = include_str!("../scenarios/default.toml");
 /// The quick matrix for CI (`scenarios/quick.toml`).
 pub const QUICK_MATRIX: &str = include_str!("../scenarios/quick.toml");
+/// The full matrix's rows beyond the default (`scenarios/full.toml`): the full matrix is
+/// [`DEFAULT_MATRIX`] and these ([`parse_files`]).
+pub const FULL_MATRIX_EXTRA: &str = include_str!("../scenarios/full.toml");
+
+/// The full matrix: the default matrix's scenarios, then the extra rows of
+/// [`FULL_MATRIX_EXTRA`].
+///
+/// # Errors
+/// As [`parse_files`].
+pub fn parse_full() -> Result<Vec<Scenario>> {
+    parse_files(&[
+        (DEFAULT_MATRIX, "scenarios/default.toml"),
+        (FULL_MATRIX_EXTRA, "scenarios/full.toml"),
+    ])
+}
+
+/// Parses several scenario files (each `(text, name)`, as [`parse`]) into one matrix.
+///
+/// # Errors
+/// As [`parse`]; [`ScenarioError::Parse`] naming the later file when a scenario's name is
+/// defined in two of them.
+pub fn parse_files(files: &[(&str, &str)]) -> Result<Vec<Scenario>> {
+    let mut out: Vec<Scenario> = Vec::new();
+    for (text, file) in files {
+        for s in parse(text, file)? {
+            if out.iter().any(|o| o.name == s.name) {
+                return Err(ScenarioError::Parse {
+                    file: (*file).to_owned(),
+                    message: format!(
+                        "field `name`: scenario `{}` is defined in an earlier file too",
+                        s.name
+                    ),
+                });
+            }
+            out.push(s);
+        }
+    }
+    Ok(out)
+}
 
 /// One value or a list of values.
 #[derive(Debug, Clone, PartialEq)]
@@ -191,6 +231,9 @@ grid! {
     fault: Fault,
     inertia: Inertia,
     camera: CameraKind,
+    camera_distance_mm: f64 as Some,
+    depth_noise_mm: f64 as Some,
+    vision_sigma: VisionSigma,
     mac: bool,
     itc: bool,
     weighting: Weighting,
@@ -771,6 +814,27 @@ duration_s = 4
             ..RunSpec::default()
         };
         assert!(fast.validate().unwrap_err().to_string().contains("lambda"));
+    }
+
+    #[test]
+    fn the_full_matrix_is_the_default_and_its_own_rows() {
+        let default = parse(DEFAULT_MATRIX, "default").unwrap();
+        let full = parse_full().unwrap();
+        let extra = parse(FULL_MATRIX_EXTRA, "full").unwrap();
+        assert_eq!(full.len(), default.len() + extra.len());
+        assert_eq!(full[..default.len()], default[..]);
+        let runs = select(&extra, &Selection::default()).unwrap();
+        assert!(runs.iter().all(|r| r.validate().is_ok()));
+        // The depth camera's settings reach the runs.
+        assert!(runs.iter().any(|r| r.camera_distance_mm == Some(1200.0)));
+        assert!(runs.iter().any(|r| r.depth_noise_mm == Some(4.5)));
+        assert!(runs.iter().any(|r| r.vision_sigma == VisionSigma::Constant));
+        // A name in two files is named.
+        let twice = "[[scenario]]\nname = \"sim-errors\"\n";
+        let e = parse_files(&[(DEFAULT_MATRIX, "default"), (twice, "mine.toml")])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("mine.toml") && e.contains("sim-errors"), "{e}");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! A [`RunSpec`] is what a scenario file expands to (one per seed and grid point) and what
 //! every line of `runs.jsonl` carries, so a run can be repeated from its line alone.
 
+pub use msp_estimate::VisionSigma;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, ScenarioError};
@@ -397,6 +398,11 @@ pub enum Inertia {
     Model,
 }
 
+/// The depth camera's distance from the mouth at rest when a spec gives none, mm.
+pub const DEFAULT_CAMERA_DISTANCE_MM: f64 = 500.0;
+/// The depth camera's depth noise at 1 m when a spec gives none, mm (Kinect v2-like).
+pub const DEFAULT_DEPTH_NOISE_MM: f64 = 1.5;
+
 /// The world's camera.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
@@ -498,6 +504,19 @@ pub struct RunSpec {
     /// The world's camera ([`CameraKind`]; the feature-plus-noise model by default).
     #[serde(default, skip_serializing_if = "is_feature_camera")]
     pub camera: CameraKind,
+    /// The depth camera's distance from the mouth at rest, mm (`camera = "depth"` only;
+    /// [`DEFAULT_CAMERA_DISTANCE_MM`] otherwise), at the default pose's 15 degrees off the axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_distance_mm: Option<f64>,
+    /// The depth camera's depth noise at 1 m, mm, growing with the square of the depth
+    /// (`camera = "depth"` only; the Kinect v2-like [`DEFAULT_DEPTH_NOISE_MM`] otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_noise_mm: Option<f64>,
+    /// Where the vision likelihood's `Sigma` of (10) comes from: the image's covariance when
+    /// the reading carries one (the depth camera's fit; the default) or the constant
+    /// `sigma_v` of the paper.
+    #[serde(default, skip_serializing_if = "is_image_sigma")]
+    pub vision_sigma: VisionSigma,
     /// Memory adjustment (16)-(35) on.
     pub mac: bool,
     /// Inertia thinking (36)-(45) on.
@@ -594,6 +613,12 @@ struct RawRunSpec {
     inertia: Inertia,
     #[serde(default)]
     camera: CameraKind,
+    #[serde(default)]
+    camera_distance_mm: Option<f64>,
+    #[serde(default)]
+    depth_noise_mm: Option<f64>,
+    #[serde(default)]
+    vision_sigma: VisionSigma,
     mac: bool,
     itc: bool,
     weighting: Weighting,
@@ -652,6 +677,9 @@ impl TryFrom<RawRunSpec> for RunSpec {
             observe_motion: r.observe_motion,
             inertia: r.inertia,
             camera: r.camera,
+            camera_distance_mm: r.camera_distance_mm,
+            depth_noise_mm: r.depth_noise_mm,
+            vision_sigma: r.vision_sigma,
             fault: r.fault,
             mac: r.mac,
             itc: r.itc,
@@ -688,6 +716,10 @@ fn is_model_inertia(i: &Inertia) -> bool {
 
 fn is_feature_camera(c: &CameraKind) -> bool {
     *c == CameraKind::Features
+}
+
+fn is_image_sigma(s: &VisionSigma) -> bool {
+    *s == VisionSigma::Image
 }
 
 fn is_no_fault(f: &Fault) -> bool {
@@ -741,6 +773,9 @@ impl Default for RunSpec {
             observe_motion: true,
             inertia: Inertia::Model,
             camera: CameraKind::Features,
+            camera_distance_mm: None,
+            depth_noise_mm: None,
+            vision_sigma: VisionSigma::Image,
             fault: Fault::None,
             mac: true,
             itc: true,
@@ -837,6 +872,29 @@ impl RunSpec {
             self.ft_bias_n.abs() <= 5.0,
             "within +-5 N",
         )?;
+        for (field, v, range, rule) in [
+            (
+                "camera_distance_mm",
+                self.camera_distance_mm,
+                350.0..=2000.0,
+                "in [350, 2000] mm (the face must lie beyond the camera's 0.3 m range), and only with camera = \"depth\"",
+            ),
+            (
+                "depth_noise_mm",
+                self.depth_noise_mm,
+                0.0..=20.0,
+                "in [0, 20] mm at 1 m, and only with camera = \"depth\"",
+            ),
+        ] {
+            if let Some(v) = v {
+                check(
+                    field,
+                    v,
+                    range.contains(&v) && self.camera == CameraKind::Depth,
+                    rule,
+                )?;
+            }
+        }
         if let Some(v) = self.approach_speed_mm_s {
             check(
                 "approach_speed_mm_s",
@@ -1029,5 +1087,58 @@ mod tests {
         };
         assert!(s.validate().unwrap_err().to_string().contains("duration_s"));
         assert!(serde_json::from_str::<Workpiece>("3").is_err());
+    }
+
+    #[test]
+    fn the_depth_cameras_settings_apply_to_the_depth_camera_only() {
+        let depth = RunSpec {
+            camera: CameraKind::Depth,
+            camera_distance_mm: Some(800.0),
+            depth_noise_mm: Some(4.5),
+            vision_sigma: VisionSigma::Constant,
+            ..RunSpec::default()
+        };
+        depth.validate().unwrap();
+        let j = serde_json::to_string(&depth).unwrap();
+        assert!(j.contains("\"vision_sigma\":\"constant\""), "{j}");
+        assert_eq!(serde_json::from_str::<RunSpec>(&j).unwrap(), depth);
+        // The defaults are not written, and a spec without them reads back to them.
+        let plain = serde_json::to_string(&RunSpec::default()).unwrap();
+        assert!(!plain.contains("vision_sigma") && !plain.contains("camera_distance"));
+        for (spec, field) in [
+            (
+                RunSpec {
+                    camera_distance_mm: Some(200.0),
+                    ..depth.clone()
+                },
+                "camera_distance_mm",
+            ),
+            (
+                RunSpec {
+                    depth_noise_mm: Some(f64::NAN),
+                    ..depth.clone()
+                },
+                "depth_noise_mm",
+            ),
+            // Meaningless without the depth camera: named, not ignored.
+            (
+                RunSpec {
+                    camera: CameraKind::Features,
+                    ..depth.clone()
+                },
+                "camera_distance_mm",
+            ),
+            (
+                RunSpec {
+                    camera: CameraKind::Features,
+                    camera_distance_mm: None,
+                    ..depth.clone()
+                },
+                "depth_noise_mm",
+            ),
+        ] {
+            let e = spec.validate().unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
+        }
     }
 }

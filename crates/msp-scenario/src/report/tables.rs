@@ -44,10 +44,19 @@ pub(super) fn condition(s: &RunSpec) -> Vec<(&'static str, String)> {
         (
             "camera model",
             match s.camera {
-                crate::spec::CameraKind::Features => "features + noise (2)",
-                crate::spec::CameraKind::Depth => "depth camera, fitted",
-            }
-            .to_owned(),
+                crate::spec::CameraKind::Features => "features + noise (2)".to_owned(),
+                crate::spec::CameraKind::Depth => format!(
+                    "depth camera at {} mm, {} mm noise at 1 m, fitted; Sigma {}",
+                    s.camera_distance_mm
+                        .unwrap_or(crate::spec::DEFAULT_CAMERA_DISTANCE_MM),
+                    s.depth_noise_mm
+                        .unwrap_or(crate::spec::DEFAULT_DEPTH_NOISE_MM),
+                    match s.vision_sigma {
+                        crate::spec::VisionSigma::Image => "from the image",
+                        crate::spec::VisionSigma::Constant => "constant (10)",
+                    }
+                ),
+            },
         ),
         ("MAC, ITC", format!("{}, {}", on(s.mac), on(s.itc))),
         ("motion observed first", on(s.observe_motion).to_owned()),
