@@ -6,11 +6,12 @@
 //! `exp(-(z - X_e,vision)^T Sigma^-1 (z - X_e,vision) / 2)` (at most 1, the brief's reading of
 //! (10)). `Sigma` is the image's: the covariance a depth camera's feature fit reports with its
 //! reading ([`msp_types::Vision::covariance`]), so a frame that saw the hole badly counts for
-//! less. A reading without one (a camera that reports features alone), or
-//! [`VisionSigma::Constant`] (the paper's reading: one `sigma_v` for every coordinate and
-//! frame), takes `Sigma = sigma_v^2 I`. When occluded (`d_r <= d_v`) or without a camera frame
-//! the model has no reading: (11) as written then uses a vision term of 0, the Bayesian product
-//! a factor of 1 ([`crate::Integration`]).
+//! less, and such a reading counts at any `d_r` (the fit answers occlusion itself). A reading
+//! without one (a camera that reports features alone), or [`VisionSigma::Constant`] (the
+//! paper's reading: one `sigma_v` for every coordinate and frame), takes
+//! `Sigma = sigma_v^2 I` and the distance rule. When occluded or without a camera frame the
+//! model has no reading: (11) as written then uses a vision term of 0, the Bayesian product a
+//! factor of 1 ([`crate::Integration`]).
 
 use msp_types::error::check_positive;
 use msp_types::{FeatureBelief, FeatureCovariance, FeatureVector};
@@ -21,15 +22,18 @@ use crate::error::Result;
 use crate::measurement::Measurement;
 use crate::particle;
 
-/// Where the vision likelihood's `Sigma` of (10) comes from.
+/// Where the vision likelihood's `Sigma` of (10) comes from, and with it who says the camera
+/// is occluded.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VisionSigma {
-    /// The reading's own covariance when it carries one (a depth camera's fit), else
-    /// `sigma_v^2 I` (the default).
+    /// The reading's own covariance when it carries one (a depth camera's fit; the
+    /// default). Such a reading is the fit's own answer to occlusion too (an image whose hole
+    /// the tool hides gives no features), so it counts whatever `d_r`; a reading without a
+    /// covariance takes `sigma_v^2 I` and the distance rule `d_r > d_v`.
     #[default]
     Image,
-    /// `sigma_v^2 I` for every reading, as the paper's (10) (one `sigma_v` for all frames).
+    /// The paper's (10) for every reading: `sigma_v^2 I`, and `d_r > d_v`.
     Constant,
 }
 
@@ -162,7 +166,11 @@ impl Likelihood for VisionLikelihood {
 
     fn prepare(&mut self, m: &Measurement, prior: &FeatureBelief) -> bool {
         let d_r = (m.x_end - particle::b(prior.mean())).norm();
-        self.reading = m.vision.filter(|_| self.visible(d_r));
+        // A reading with its own Sigma comes from a fit of the image, which answers occlusion
+        // itself (no features when the tool hides the hole): the distance rule is the feature
+        // camera's model of it.
+        let own_answer = self.sigma == VisionSigma::Image && m.vision_covariance.is_some();
+        self.reading = m.vision.filter(|_| own_answer || self.visible(d_r));
         (self.whiten, self.image_sigma) = match (self.sigma, &m.vision_covariance) {
             (VisionSigma::Image, Some(c)) if self.reading.is_some() => (whitening(c), Some(*c)),
             _ => (None, None),
@@ -290,9 +298,15 @@ mod tests {
         assert!(l.prepare(&m, &prior));
         assert!(!l.uses_image_sigma());
         assert!((l.log_likelihood(&(v + d)) + 6e-6 / 8e-6).abs() < 1e-12);
-        // Occluded: no reading, whatever the covariance.
+        // Within d_v: a reading with its own Sigma still counts (its fit answered occlusion);
+        // without one, or with the paper's constant sigma_v, it does not.
         m.vision_covariance = Some(sigma);
         m.x_end = nalgebra::Vector2::new(0.05, 0.0);
+        assert!(l.prepare(&m, &prior));
+        assert!(l.uses_image_sigma());
+        assert!(!c.prepare(&m, &prior));
+        assert_eq!(c.log_likelihood(&v), f64::NEG_INFINITY);
+        m.vision_covariance = None;
         assert!(!l.prepare(&m, &prior));
         assert!(!l.uses_image_sigma());
         assert_eq!(l.log_likelihood(&v), f64::NEG_INFINITY);
