@@ -14,6 +14,10 @@
 //! 4. refit the Gaussian from the weighted moments (13)-(15), floored to stay positive
 //!    definite ([`refit`]), and report the effective sample size.
 //!
+//! A camera reading that carries its own covariance (a depth camera's fit) is weighted by it
+//! (the vision likelihood's `Sigma` from the image); alone, under the Bayesian product, it
+//! updates the belief in closed form instead of through particles ([`conjugate`]).
+//!
 //! The [`Estimator`] owns its buffers and allocates nothing per update. Its prior is whatever
 //! the caller hands it: in the MSP, the corrected mean of (44).
 //!
