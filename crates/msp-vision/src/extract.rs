@@ -103,9 +103,67 @@ impl Default for ExtractConfig {
     }
 }
 
+impl ExtractConfig {
+    /// Checks every field: distances, the scale and the floor finite and positive (the floor
+    /// may be 0), the iterations and the least points at least 1, the rim gap in `(0, 2 pi]`.
+    ///
+    /// # Errors
+    /// [`ExtractError::Config`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), ExtractError> {
+        let bad = |field: &'static str, value: f64, rule: &'static str| {
+            Err(ExtractError::Config { field, value, rule })
+        };
+        for (field, value) in [
+            ("roi_radius_m", self.roi_radius_m),
+            ("plane_tolerance_m", self.plane_tolerance_m),
+            ("inside_m", self.inside_m),
+            ("floor_band_m", self.floor_band_m),
+            ("tool_tip_radius_m", self.tool_tip_radius_m),
+            ("covariance_scale", self.covariance_scale),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return bad(field, value, "finite and positive");
+            }
+        }
+        if !(self.floor_std_m.is_finite() && self.floor_std_m >= 0.0) {
+            return bad("floor_std_m", self.floor_std_m, "finite and at least 0");
+        }
+        if !(self.max_rim_gap_rad > 0.0 && self.max_rim_gap_rad <= core::f64::consts::TAU) {
+            return bad("max_rim_gap_rad", self.max_rim_gap_rad, "in (0, 2 pi]");
+        }
+        if self.ransac_iterations == 0 {
+            return bad("ransac_iterations", 0.0, "at least 1");
+        }
+        for (field, value) in [
+            "min_points[face]",
+            "min_points[rim]",
+            "min_points[wall]",
+            "min_points[floor]",
+        ]
+        .into_iter()
+        .zip(self.min_points)
+        {
+            if value == 0 {
+                return bad(field, 0.0, "at least 1");
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Why an image gives no features.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExtractError {
+    /// A setting of the [`ExtractConfig`] out of its range.
+    #[error("extract config: {field} = {value} must be {rule}")]
+    Config {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        rule: &'static str,
+    },
     /// The image's buffer does not have `width * height` depths.
     #[error("the depth image has {got} depths for {width} x {height} pixels")]
     Size {
@@ -171,7 +229,8 @@ impl ExtractError {
 pub struct Extraction {
     /// `A`, `B`, `C` in the task frame (`[A_x, A_y, B_x, B_y, C_x, C_y]`), m.
     pub features: FeatureVector,
-    /// Their covariance, propagated from the fit's, m^2.
+    /// Their covariance, propagated from the fit's, scaled and floored
+    /// ([`ExtractConfig::covariance_scale`], [`ExtractConfig::floor_std_m`]), m^2.
     pub covariance: Matrix6<f64>,
     /// The mouth's centre in the task frame, m.
     pub mouth: Vector2<f64>,
@@ -226,8 +285,8 @@ impl Extractor {
     /// [`Extractor::extract_masked`]: a tool inside the hole is otherwise taken for its wall.
     ///
     /// # Errors
-    /// [`ExtractError`]: a buffer of the wrong size, the mouth out of view, too few points
-    /// of a surface, a fit that fails.
+    /// [`ExtractError`]: an invalid config, a buffer of the wrong size, the mouth out of
+    /// view, too few points of a surface, a fit that fails.
     pub fn extract(
         &mut self,
         image: &DepthView<'_>,
@@ -250,6 +309,7 @@ impl Extractor {
         mouth_prior: &Vector2<f64>,
         tool: Option<&ToolMask>,
     ) -> Result<Extraction, ExtractError> {
+        self.config.validate()?;
         let masked = |p: &Vector3<f64>| tool.is_some_and(|t| t.contains(p));
         let (w, h) = (image.width, image.height);
         let n = w as usize * h as usize;

@@ -363,3 +363,81 @@ fn with_the_tool_masked_an_approach_into_the_mouth_is_fitted_or_answered_never_g
     assert!(fitted > 20 && answered > 5, "{fitted} {answered}");
     assert!(worst_z < 6.0, "an error of {worst_z} standard deviations");
 }
+
+#[test]
+fn an_invalid_config_is_named_before_any_image_is_read() {
+    assert!(ExtractConfig::default().validate().is_ok());
+    let c = camera(0.5, DepthNoise::ideal());
+    let img = image(&c, &scene(None), 0);
+    let view = DepthView {
+        width: img.width,
+        height: img.height,
+        depth_m: &img.depth_m,
+    };
+    let base = ExtractConfig::default();
+    for (config, field) in [
+        (
+            ExtractConfig {
+                roi_radius_m: f64::NAN,
+                ..base
+            },
+            "roi_radius_m",
+        ),
+        (
+            ExtractConfig {
+                covariance_scale: 0.0,
+                ..base
+            },
+            "covariance_scale",
+        ),
+        (
+            ExtractConfig {
+                floor_std_m: -1e-5,
+                ..base
+            },
+            "floor_std_m",
+        ),
+        (
+            ExtractConfig {
+                max_rim_gap_rad: 7.0,
+                ..base
+            },
+            "max_rim_gap_rad",
+        ),
+        (
+            ExtractConfig {
+                ransac_iterations: 0,
+                ..base
+            },
+            "ransac_iterations",
+        ),
+        (
+            ExtractConfig {
+                min_points: [500, 0, 30, 5],
+                ..base
+            },
+            "min_points[rim]",
+        ),
+    ] {
+        let e = Extractor::new(config)
+            .extract(
+                &view,
+                &c.config().intrinsics,
+                &c.config().camera_in_task,
+                &mouth(),
+            )
+            .unwrap_err();
+        assert!(
+            matches!(e, ExtractError::Config { field: f, .. } if f == field),
+            "{field}: {e}"
+        );
+        assert!(!e.no_hole_visible());
+        assert!(e.to_string().contains(field), "{e}");
+    }
+    // A floor of 0 is the fit's own covariance, singular but allowed.
+    let zero = ExtractConfig {
+        floor_std_m: 0.0,
+        ..base
+    };
+    assert!(zero.validate().is_ok());
+}
