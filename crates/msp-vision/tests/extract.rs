@@ -67,8 +67,18 @@ fn extract(
         height: img.height,
         depth_m: &img.depth_m,
     };
-    Extractor::new(ExtractConfig::default()).extract(
-        &view,
+    extract_view(ExtractConfig::default(), c, &view, prior)
+}
+
+/// One view through an extractor with `config`, seen by `c`.
+fn extract_view(
+    config: ExtractConfig,
+    c: &DepthCamera,
+    view: &DepthView<'_>,
+    prior: Vector2<f64>,
+) -> Result<Extraction, ExtractError> {
+    Extractor::new(config).extract(
+        view,
         &c.config().intrinsics,
         &c.config().camera_in_task,
         &prior,
@@ -225,14 +235,7 @@ fn an_occluded_hole_a_mouth_out_of_view_and_holeless_images_are_typed() {
         height: img.height,
         depth_m: &img.depth_m[..100],
     };
-    let e = Extractor::new(ExtractConfig::default())
-        .extract(
-            &view,
-            &c.config().intrinsics,
-            &c.config().camera_in_task,
-            &mouth(),
-        )
-        .unwrap_err();
+    let e = extract_view(ExtractConfig::default(), &c, &view, mouth()).unwrap_err();
     assert!(matches!(e, ExtractError::Size { got: 100, .. }));
 }
 
@@ -419,14 +422,7 @@ fn an_invalid_config_is_named_before_any_image_is_read() {
             "min_points[rim]",
         ),
     ] {
-        let e = Extractor::new(config)
-            .extract(
-                &view,
-                &c.config().intrinsics,
-                &c.config().camera_in_task,
-                &mouth(),
-            )
-            .unwrap_err();
+        let e = extract_view(config, &c, &view, mouth()).unwrap_err();
         assert!(
             matches!(e, ExtractError::Config { field: f, .. } if f == field),
             "{field}: {e}"
