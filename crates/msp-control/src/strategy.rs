@@ -1170,9 +1170,10 @@ impl<R: Robot<N, 2>, G: Rng, const N: usize> MspController<R, G, N> {
             // the estimator takes the image's Sigma, sigma_v otherwise.
             let vision = &self.config.estimator.vision;
             let sigma = match (vision.sigma, &v.covariance) {
+                // Floored as the estimator floors its belief: no observation is surer.
                 (msp_estimate::VisionSigma::Image, Some(c)) => motion
                     .std_along(&c.fixed_view::<2, 2>(2, 2).into_owned())
-                    .max(f64::MIN_POSITIVE),
+                    .max(self.config.estimator.floor_std_m),
                 _ => vision.sigma_v_m,
             };
             let b = Vector2::new(v.features[2], v.features[3]);

@@ -40,9 +40,12 @@ pub struct Estimate {
     pub effective_sample_size: f64,
     /// The largest normalised weight.
     pub max_weight: f64,
-    /// `ln L_m`, the log of the sum of the unnormalised weights.
+    /// `ln L_m`, the log of the sum of the unnormalised weights (after an exact update of a
+    /// camera reading, `ln N` plus the log of the likelihood's expectation under the prior,
+    /// which the sum estimates).
     pub log_normaliser: f64,
-    /// HMC acceptance rate of this update's draws (`None` with exact sampling).
+    /// HMC acceptance rate of this update's draws (`None` with exact sampling, and when no
+    /// particles were drawn).
     pub acceptance_rate: Option<f64>,
     /// Whether a touch term (contact) informed the weights.
     pub touch: bool,
@@ -98,6 +101,8 @@ pub struct Estimator {
     vision: VisionLikelihood,
     /// User models and whether each has a reading this update.
     extra: Vec<(Box<dyn Likelihood + Send>, bool)>,
+    /// Camera readings the exact update's gate rejected in a row, and in all.
+    gated: (u32, u64),
 }
 
 impl fmt::Debug for Estimator {
@@ -157,6 +162,7 @@ impl Estimator {
             log_weights: vec![0.0; n],
             weights: vec![0.0; n],
             extra: Vec::new(),
+            gated: (0, 0),
         })
     }
 
@@ -187,9 +193,15 @@ impl Estimator {
         )
     }
 
-    /// The normalised weights of the last update (11).
+    /// The normalised weights of the last update (11) that weighted particles.
     pub fn weights(&self) -> &[f64] {
         &self.weights
+    }
+
+    /// Camera readings the exact update's outlier gate rejected: in a row (until one is
+    /// taken), and since the estimator was made.
+    pub fn gated_readings(&self) -> (u32, u64) {
+        self.gated
     }
 
     /// The update of a planar sensor frame (see [`Measurement::from_frame`]).
@@ -222,11 +234,20 @@ impl Estimator {
     /// exactly, with no sampling (so no Monte Carlo noise), and [`Estimator::particles`] and
     /// [`Estimator::weights`] keep the previous update's.
     ///
+    /// Under the Bayesian product, a camera reading with its own covariance and no contact is
+    /// updated in closed form ([`crate::conjugate`]; [`crate::likelihood::VisionConfig`]'s
+    /// `exact_update`), behind an outlier gate of `gate_sigmas` standard deviations; after
+    /// `gate_patience` readings rejected in a row the next is taken with the prior widened
+    /// to meet it ([`crate::conjugate::Gate::Widen`]). No particles are drawn then, and
+    /// [`Estimator::particles`] and [`Estimator::weights`] keep the previous update's.
+    ///
     /// # Errors
     /// `NonFinite`/`OutOfRange` naming the bad measurement field;
     /// [`EstimateError::NoParticleExplainsMeasurement`] when every weight is zero, or the best
-    /// log-weight is below `min_log_weight` (the caller keeps its prior); `NotPositiveDefinite` when the widened prior has no Cholesky factor
-    /// in floating point.
+    /// log-weight is below `min_log_weight` (the caller keeps its prior);
+    /// [`EstimateError::ReadingOutsideGate`] for a camera reading beyond the exact update's
+    /// gate (the caller keeps its prior); `NotPositiveDefinite` when the widened prior has no
+    /// Cholesky factor in floating point.
     pub fn update<R: Rng + ?Sized>(
         &mut self,
         prior: &FeatureBelief,
@@ -261,19 +282,36 @@ impl Estimator {
             extra_vision,
             self.vision.image_reading(),
         ) && self.config.vision.exact_update
-            && let Some(u) =
-                crate::conjugate::gaussian_reading(&predicted, v, sigma, self.config.floor_std_m)?
-        {
-            // A camera reading with its own Sigma alone: the product's posterior in closed
-            // form (no particles drawn; as if infinitely many, equally weighted), behind an
-            // outlier gate on its distance from the prediction.
-            let gate = self.config.vision.gate_sigmas;
-            if u.mahalanobis > gate {
-                return Err(EstimateError::ReadingOutsideGate {
-                    mahalanobis: u.mahalanobis,
+            && let Some(u) = {
+                // A camera reading with its own Sigma alone: the product's posterior in closed
+                // form (no particles drawn; as if infinitely many, equally weighted), behind an
+                // outlier gate on its distance from the prediction, which widens the prior
+                // after enough rejections in a row (a belief the camera keeps contradicting).
+                let vision = &self.config.vision;
+                let gate = if self.gated.0 >= vision.gate_patience {
+                    crate::conjugate::Gate::Widen(vision.gate_sigmas)
+                } else {
+                    crate::conjugate::Gate::Reject(vision.gate_sigmas)
+                };
+                match crate::conjugate::gaussian_reading(
+                    &predicted,
+                    v,
+                    sigma,
+                    self.config.floor_std_m,
                     gate,
-                });
+                ) {
+                    Err(e @ EstimateError::ReadingOutsideGate { .. }) => {
+                        self.gated = (self.gated.0.saturating_add(1), self.gated.1 + 1);
+                        return Err(e);
+                    }
+                    Err(e) => return Err(e),
+                    Ok(u) => {
+                        self.gated.0 = 0;
+                        u
+                    }
+                }
             }
+        {
             let n = self.particles.len() as f64;
             return Ok(Estimate {
                 belief: u.belief,

@@ -361,7 +361,7 @@ fn the_image_covariance_weights_the_camera_as_the_closed_form_posterior() {
     );
     for k in 0..2 {
         assert!(
-            (got[k] - want[k]).abs() < 0.25e-3,
+            (got[k] - want[k]).abs() < 0.15e-3,
             "axis {k}: {got} against {want}"
         );
     }
@@ -457,4 +457,38 @@ fn a_sure_image_is_taken_exactly_where_particles_cannot_and_an_outlier_is_gated(
             .update(&prior, &m, &mut ChaCha8Rng::seed_from_u64(8))
             .is_ok()
     );
+}
+
+/// A camera that keeps contradicting a sure belief (a belief 3 mm off with 0.1 mm of doubt):
+/// the first `gate_patience` readings are rejected, the next is taken with the prior widened
+/// to meet the gate, and the count starts again.
+#[test]
+fn a_camera_that_keeps_disagreeing_reopens_the_gate() {
+    use msp_estimate::EstimateError;
+    use msp_types::FeatureCovariance;
+    let truth = workpiece();
+    let sure = shifted_prior(&truth, Vector2::new(0.0, 3e-3), 0.1e-3, 0.05e-3);
+    let mut m = Measurement::from_vision(Vector2::new(-0.3, 0.0), truth.to_vector());
+    m.vision_covariance = Some(FeatureCovariance::identity() * (0.1e-3f64).powi(2));
+    let mut est = Estimator::new(EstimatorConfig {
+        integration: Integration::Product,
+        ..EstimatorConfig::default()
+    })
+    .unwrap();
+    let patience = est.config().vision.gate_patience;
+    assert_eq!(patience, 3);
+    for k in 1..=patience {
+        let e = est
+            .update(&sure, &m, &mut ChaCha8Rng::seed_from_u64(u64::from(k)))
+            .unwrap_err();
+        assert!(matches!(e, EstimateError::ReadingOutsideGate { .. }), "{e}");
+        assert_eq!(est.gated_readings(), (k, u64::from(k)));
+    }
+    let e = est
+        .update(&sure, &m, &mut ChaCha8Rng::seed_from_u64(9))
+        .unwrap();
+    let before = (target(sure.mean()) - truth.b()).norm();
+    let after = (target(e.mean()) - truth.b()).norm();
+    assert!(after < 0.2 * before, "{after} of {before}");
+    assert_eq!(est.gated_readings(), (0, 3));
 }

@@ -895,6 +895,14 @@ impl RunSpec {
                 )?;
             }
         }
+        if self.vision_sigma != VisionSigma::Image && self.camera != CameraKind::Depth {
+            return Err(ScenarioError::Invalid {
+                scenario: self.scenario.clone(),
+                field: "vision_sigma",
+                value: format!("{:?}", self.vision_sigma),
+                rule: "image (the default) unless camera = \"depth\": the feature camera's readings carry no covariance",
+            });
+        }
         if let Some(v) = self.approach_speed_mm_s {
             check(
                 "approach_speed_mm_s",
@@ -1135,6 +1143,15 @@ mod tests {
                     ..depth.clone()
                 },
                 "depth_noise_mm",
+            ),
+            (
+                RunSpec {
+                    camera: CameraKind::Features,
+                    camera_distance_mm: None,
+                    depth_noise_mm: None,
+                    ..depth.clone()
+                },
+                "vision_sigma",
             ),
         ] {
             let e = spec.validate().unwrap_err().to_string();

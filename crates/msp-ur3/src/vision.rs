@@ -164,6 +164,7 @@ pub struct CameraStream {
     socket: UdpSocket,
     held: Option<Vision>,
     sequence: u32,
+    dropped: u64,
     buf: [u8; 256],
 }
 
@@ -189,6 +190,7 @@ impl CameraStream {
             socket,
             held: None,
             sequence: 0,
+            dropped: 0,
             buf: [0; 256],
         })
     }
@@ -197,6 +199,12 @@ impl CameraStream {
     pub fn sequence(&self) -> u32 {
         self.sequence
     }
+
+    /// Readings dropped for a covariance that is none (a camera's fault, as the safety
+    /// layer treats it: the stream goes on without them).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
 }
 
 impl VisionSource for CameraStream {
@@ -204,7 +212,18 @@ impl VisionSource for CameraStream {
         loop {
             match self.socket.recv(&mut self.buf) {
                 Ok(n) => {
-                    let (seq, v) = decode(&self.buf[..n])?;
+                    let bytes = &self.buf[..n];
+                    let (seq, v) = match decode(bytes) {
+                        // A reading whose covariance is none: dropped, the stream kept.
+                        Err(VisionError::Covariance(_)) => {
+                            self.dropped += 1;
+                            (
+                                u32::from_be_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]),
+                                None,
+                            )
+                        }
+                        other => other?,
+                    };
                     // A datagram overtaken on the way keeps the newer reading.
                     if seq > self.sequence {
                         self.sequence = seq;
@@ -285,10 +304,67 @@ mod tests {
         assert!(e.to_string().contains("camera.covariance"), "{e}");
     }
 
+    #[test]
+    fn the_stream_drops_a_reading_with_a_bad_covariance_and_goes_on() {
+        let server = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let mut stream = CameraStream::subscribe(server.local_addr().unwrap()).unwrap();
+        let mut buf = [0u8; 16];
+        let (n, client) = server.recv_from(&mut buf).unwrap();
+        assert_eq!(&buf[..n], SUBSCRIBE);
+        let sigma = FeatureCovariance::identity() * 1e-8;
+        let good = Vision::new(0.5, FeatureVector::repeat(0.01)).with_covariance(sigma);
+        let bad = good.with_covariance(-sigma);
+        let wait = |stream: &mut CameraStream, seq: u32| {
+            for _ in 0..1000 {
+                let v = stream.latest().unwrap();
+                if stream.sequence() == seq {
+                    return v;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            panic!("datagram {seq} never arrived");
+        };
+        server
+            .send_to(encode(1, Some(&good)).as_bytes(), client)
+            .unwrap();
+        assert_eq!(wait(&mut stream, 1), Some(good));
+        server
+            .send_to(encode(2, Some(&bad)).as_bytes(), client)
+            .unwrap();
+        assert_eq!(wait(&mut stream, 2), None);
+        assert_eq!(stream.dropped(), 1);
+        server
+            .send_to(encode(3, Some(&good)).as_bytes(), client)
+            .unwrap();
+        assert_eq!(wait(&mut stream, 3), Some(good));
+        // A malformed datagram is still an error.
+        server.send_to(&[0u8; 7], client).unwrap();
+        let mut failed = false;
+        for _ in 0..1000 {
+            if stream.latest().is_err() {
+                failed = true;
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        assert!(failed);
+    }
+
     proptest::proptest! {
         #[test]
         fn any_bytes_decode_or_fail_without_panic(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..240)) {
             let _ = decode(&bytes);
+        }
+
+        #[test]
+        fn covariance_datagrams_decode_or_fail_without_panic(head in proptest::collection::vec(proptest::prelude::any::<u8>(), COVARIANCE_DATAGRAM_LEN..=COVARIANCE_DATAGRAM_LEN)) {
+            // Flag 2 at its length: the covariance's branch, on any bytes.
+            let mut bytes = head;
+            bytes[4] = 2;
+            if let Ok((_, Some(v))) = decode(&bytes) {
+                let c = v.covariance.expect("flag 2 carries a covariance");
+                proptest::prop_assert!(msp_types::check_covariance("c", &c).is_ok());
+            }
         }
 
         #[test]

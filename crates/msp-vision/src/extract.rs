@@ -71,9 +71,10 @@ pub struct ExtractConfig {
     pub covariance_scale: f64,
     /// A floor on the covariance, m: `floor_std_m^2 I` is added to it. The six features of
     /// a symmetric truncated cone span five dimensions, so the fit's own covariance is
-    /// singular; the floor makes it a covariance a likelihood can invert. The default,
-    /// 0.02 mm, was chosen on the same seeds: the joint normalised error
-    /// `e^T Sigma^-1 e` then averages 3.4 at 0.5 m and 4.7 at 0.8 m (5 for five calibrated
+    /// singular; the floor makes it a covariance a likelihood can invert (it must be
+    /// positive). The default, 0.02 mm, was chosen on the calibration seeds 0 to 19: the
+    /// joint normalised error `e^T Sigma^-1 e` then averaged 3.4 at 0.5 m and 4.7 at 0.8 m
+    /// there, and 4.04 and 5.66 on the test seeds from 100 (5 for five calibrated
     /// dimensions).
     pub floor_std_m: f64,
     /// RANSAC's seed.
@@ -104,8 +105,8 @@ impl Default for ExtractConfig {
 }
 
 impl ExtractConfig {
-    /// Checks every field: distances, the scale and the floor finite and positive (the floor
-    /// may be 0), the iterations and the least points at least 1, the rim gap in `(0, 2 pi]`.
+    /// Checks every field: distances, the scale and the floor finite and positive, the
+    /// iterations and the least points at least 1, the rim gap in `(0, 2 pi]`.
     ///
     /// # Errors
     /// [`ExtractError::Config`] naming the first bad field.
@@ -125,8 +126,12 @@ impl ExtractConfig {
                 return bad(field, value, "finite and positive");
             }
         }
-        if !(self.floor_std_m.is_finite() && self.floor_std_m >= 0.0) {
-            return bad("floor_std_m", self.floor_std_m, "finite and at least 0");
+        if !(self.floor_std_m.is_finite() && self.floor_std_m > 0.0) {
+            return bad(
+                "floor_std_m",
+                self.floor_std_m,
+                "finite and positive (without it the covariance is singular)",
+            );
         }
         if !(self.max_rim_gap_rad > 0.0 && self.max_rim_gap_rad <= core::f64::consts::TAU) {
             return bad("max_rim_gap_rad", self.max_rim_gap_rad, "in (0, 2 pi]");

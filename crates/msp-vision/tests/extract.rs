@@ -430,10 +430,16 @@ fn an_invalid_config_is_named_before_any_image_is_read() {
         assert!(!e.no_hole_visible());
         assert!(e.to_string().contains(field), "{e}");
     }
-    // A floor of 0 is the fit's own covariance, singular but allowed.
+    // A floor of 0 would leave the fit's own covariance, which is singular.
     let zero = ExtractConfig {
         floor_std_m: 0.0,
         ..base
     };
-    assert!(zero.validate().is_ok());
+    assert!(matches!(
+        zero.validate(),
+        Err(ExtractError::Config {
+            field: "floor_std_m",
+            ..
+        })
+    ));
 }

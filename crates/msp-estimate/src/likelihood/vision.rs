@@ -57,8 +57,13 @@ pub struct VisionConfig {
     /// The exact update's outlier gate: a reading more than this many standard deviations
     /// from the predicted belief (its Mahalanobis distance under `P + Sigma`) is rejected and
     /// the prior kept. Default 6 (a chi-square of 36 on 6 degrees of freedom: one reading in
-    /// about 200 000 of a calibrated camera).
+    /// about 360 000 of a calibrated camera).
     pub gate_sigmas: f64,
+    /// After this many readings rejected in a row, the next is taken with the prior widened
+    /// to put it at the gate ([`crate::conjugate::Gate::Widen`]): a camera that keeps
+    /// contradicting the belief says the belief is wrong. Default 3 (0.1 s of a 30 Hz
+    /// camera).
+    pub gate_patience: u32,
 }
 
 impl Default for VisionConfig {
@@ -70,6 +75,7 @@ impl Default for VisionConfig {
             sigma: VisionSigma::Image,
             exact_update: true,
             gate_sigmas: 6.0,
+            gate_patience: 3,
         }
     }
 }
@@ -166,13 +172,22 @@ impl Likelihood for VisionLikelihood {
 
     fn prepare(&mut self, m: &Measurement, prior: &FeatureBelief) -> bool {
         let d_r = (m.x_end - particle::b(prior.mean())).norm();
+        // The image's Sigma, symmetrised as it was validated.
+        let image = match (self.sigma, &m.vision_covariance) {
+            (VisionSigma::Image, Some(c)) => {
+                let c = (c + c.transpose()) * 0.5;
+                whitening(&c).map(|w| (w, c))
+            }
+            _ => None,
+        };
         // A reading with its own Sigma comes from a fit of the image, which answers occlusion
         // itself (no features when the tool hides the hole): the distance rule is the feature
-        // camera's model of it.
-        let own_answer = self.sigma == VisionSigma::Image && m.vision_covariance.is_some();
+        // camera's model of it. With a contact the rule stands (the particles would have to
+        // carry a likelihood far sharper than the touch's).
+        let own_answer = image.is_some() && m.contact.is_none();
         self.reading = m.vision.filter(|_| own_answer || self.visible(d_r));
-        (self.whiten, self.image_sigma) = match (self.sigma, &m.vision_covariance) {
-            (VisionSigma::Image, Some(c)) if self.reading.is_some() => (whitening(c), Some(*c)),
+        (self.whiten, self.image_sigma) = match image {
+            Some((w, c)) if self.reading.is_some() => (Some(w), Some(c)),
             _ => (None, None),
         };
         self.reading.is_some()
@@ -306,6 +321,18 @@ mod tests {
         assert!(l.uses_image_sigma());
         assert!(!c.prepare(&m, &prior));
         assert_eq!(c.log_likelihood(&v), f64::NEG_INFINITY);
+        // With a contact the distance rule stands even for such a reading.
+        let mut touching = m;
+        touching.contact = Some(msp_types::Contact::Seat);
+        touching.force = nalgebra::Vector2::new(-5.0, 0.0);
+        assert!(!l.prepare(&touching, &prior));
+        // A covariance with no Cholesky factor: sigma_v and the distance rule.
+        let mut singular = m;
+        singular.vision_covariance = Some(FeatureCovariance::zeros());
+        assert!(!l.prepare(&singular, &prior));
+        singular.x_end = nalgebra::Vector2::new(-0.2, 0.0);
+        assert!(l.prepare(&singular, &prior));
+        assert!(!l.uses_image_sigma());
         m.vision_covariance = None;
         assert!(!l.prepare(&m, &prior));
         assert!(!l.uses_image_sigma());
