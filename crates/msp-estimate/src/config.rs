@@ -41,7 +41,7 @@ pub struct EstimatorConfig {
     /// rigidly). `Sigma_Delta = diag(random_walk_std_m^2) + T diag(s^2) T^T` with `T = [I; I;
     /// I]` (6 x 2). Default 0 (a static object).
     pub translation_walk_std_m: [f64; 2],
-    /// How the particles are drawn (5): HMC (default) or exact.
+    /// How the particles are drawn (5): exact (default) or HMC (the paper's).
     pub sampler: SamplerConfig,
     /// Position likelihood (7)-(8) or its perpendicular alternative.
     pub position: PositionConfig,
@@ -186,10 +186,10 @@ mod tests {
         assert_eq!(toml::from_str::<EstimatorConfig>(&toml_text).unwrap(), d);
         assert_eq!(serde_json::from_str::<EstimatorConfig>("{}").unwrap(), d);
         let c: EstimatorConfig = serde_json::from_str(
-            r#"{"sampler": {"kind": "exact"}, "position": {"model": "perpendicular"}}"#,
+            r#"{"sampler": {"kind": "hmc"}, "position": {"model": "perpendicular"}}"#,
         )
         .unwrap();
-        assert_eq!(c.sampler.kind, SamplerKind::Exact);
+        assert_eq!(c.sampler.kind, SamplerKind::Hmc);
         assert_eq!(c.position.model, PositionModel::Perpendicular);
         assert_eq!(c.position.sigma_d_m, d.position.sigma_d_m);
     }

@@ -1,4 +1,4 @@
-//! Interactive exploration for peg-in-hole: hybrid Monte Carlo sampling, multi-sensor
+//! Interactive exploration for peg-in-hole: exact or hybrid Monte Carlo sampling, multi-sensor
 //! likelihoods and the Gaussian refit of the hole features (MSP equations 4-15).
 //!
 //! Section 3.1 of the paper is a Gaussian particle filter over the six hole features
@@ -6,8 +6,8 @@
 //! update per exploration (a contact episode, or a camera frame while the camera sees):
 //!
 //! 1. widen the prior by the random walk, `N(mu, Sigma + Sigma_Delta)` (6);
-//! 2. draw `N` particles from it (5) by Hamiltonian Monte Carlo ([`hmc`], in whitened
-//!    coordinates) or exactly by the Cholesky factor ([`sampling`]);
+//! 2. draw `N` particles from it (5) exactly by the Cholesky factor (the default) or by the
+//!    paper's Hamiltonian Monte Carlo ([`hmc`], in whitened coordinates; [`sampling`]);
 //! 3. weight them by the position (7)-(8), force (9) and vision (10) likelihoods
 //!    ([`likelihood`]), combined by (11) as printed or as a Bayesian product
 //!    ([`Integration`]), in log space ([`weights`]);

@@ -1,8 +1,8 @@
 //! Drawing the particles (5) from the predicted Gaussian (6), `N(mu, Sigma)` with
 //! `Sigma = L L^T`: by Hamiltonian Monte Carlo, as the paper does, or exactly.
 //!
-//! Both work in whitened coordinates, `z = mu + L u`. [`SamplerKind::Exact`] draws
-//! `u ~ N(0, I)` directly (the Cholesky method). [`SamplerKind::Hmc`] runs one HMC chain on the
+//! Both work in whitened coordinates, `z = mu + L u`. [`SamplerKind::Exact`] (the default)
+//! draws `u ~ N(0, I)` directly (the Cholesky method). [`SamplerKind::Hmc`] runs one HMC chain on the
 //! standard normal target ([`crate::target::StandardGaussian`], whose gradient is just `-u`):
 //! started at `u = 0` (the prior mean), `burn_in` transitions discarded, then every `thin`-th
 //! state kept. With the default settings (`step_size = 0.5`, 3 leapfrog steps, jitter 20 %)
@@ -28,10 +28,14 @@ use crate::normal::ZigguratNormal;
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SamplerKind {
-    /// Exact Gaussian draws by the Cholesky factor.
-    Exact,
-    /// Hamiltonian Monte Carlo (the paper's "hybrid Monte Carlo sampling" of (5)).
+    /// Exact Gaussian draws by the Cholesky factor (the default): the predicted belief (6) is
+    /// a Gaussian whose factor the update computes anyway, so its draws are independent and
+    /// cost no chain.
     #[default]
+    Exact,
+    /// Hamiltonian Monte Carlo (the paper's "hybrid Monte Carlo sampling" of (5)): a chain
+    /// whose draws are correlated (relative ESS about 0.8) and cost about 1.8 times the
+    /// exact ones.
     Hmc,
 }
 
@@ -39,7 +43,7 @@ pub enum SamplerKind {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SamplerConfig {
-    /// Exact or HMC.
+    /// Exact (the default) or HMC (the paper's).
     pub kind: SamplerKind,
     /// The HMC transition (whitened units).
     pub hmc: HmcConfig,
@@ -50,10 +54,10 @@ pub struct SamplerConfig {
 }
 
 impl Default for SamplerConfig {
-    /// HMC with [`HmcConfig::default`], `burn_in = 4`, `thin = 1`.
+    /// Exact draws; for HMC, [`HmcConfig::default`], `burn_in = 4`, `thin = 1`.
     fn default() -> Self {
         Self {
-            kind: SamplerKind::Hmc,
+            kind: SamplerKind::Exact,
             hmc: HmcConfig::default(),
             burn_in: 4,
             thin: 1,
@@ -453,7 +457,10 @@ mod tests {
     fn hmc_acceptance_in_band_and_seeded_draws_repeat() {
         let (mean, cov) = prior();
         let l = cov.cholesky().unwrap().l();
-        let cfg = SamplerConfig::default();
+        let cfg = SamplerConfig {
+            kind: SamplerKind::Hmc,
+            ..SamplerConfig::default()
+        };
         let mut a = vec![SVector::<f64, 6>::zeros(); 200];
         let mut b = a.clone();
         let rate = draw(&mean, &l, &cfg, &mut ChaCha8Rng::seed_from_u64(9), &mut a).unwrap();

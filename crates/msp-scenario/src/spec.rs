@@ -121,8 +121,11 @@ impl Method {
                 approach_speed_mm_s: 60.0,
                 ..defaults
             },
+            // 60 since the exact sampler became the default (2026-12-24; 30 with HMC): no
+            // speed succeeds, and the rule's next criterion, the seated runs, is 4 of 16 at 60
+            // against 3 at 30 and 45.
             Method::MspRigid => Tuned {
-                approach_speed_mm_s: 30.0,
+                approach_speed_mm_s: 60.0,
                 ..defaults
             },
             Method::VariableImpedance => Tuned {
@@ -341,7 +344,7 @@ impl Fault {
 pub enum Sampler {
     /// Hybrid Monte Carlo (the paper's).
     Hmc,
-    /// Exact Gaussian draws by Cholesky.
+    /// Exact Gaussian draws by Cholesky (the default: independent draws of the Gaussian (6)).
     Exact,
 }
 
@@ -747,7 +750,8 @@ impl Default for RunSpec {
     /// 5 s at most, starting on the estimated axis 50 mm in front of the estimated mouth (the
     /// camera sees the hole until the tool comes within `d_v` of it), both corrections on the
     /// commanded target, a rigid uncertainty, (11) as the Bayesian product (the camera's
-    /// frames count; as printed they barely move the weights), HMC, 1 mm camera noise,
+    /// frames count; as printed they barely move the weights), exact draws (HMC is the
+    /// paper's), 1 mm camera noise,
     /// 0.05 N F/T noise, no bias.
     fn default() -> Self {
         Self {
@@ -780,7 +784,7 @@ impl Default for RunSpec {
             mac: true,
             itc: true,
             weighting: Weighting::Product,
-            sampler: Sampler::Hmc,
+            sampler: Sampler::Exact,
             vision_noise_mm: 1.0,
             vision_dropout: 0.0,
             ft_noise_n: 0.05,

@@ -61,7 +61,7 @@ fn fig20_ordering_on_held_out_seeds() {
     assert!(imp < vi && imp <= spiral, "{imp} vs {vi} / {spiral}");
     // Without it the push breaks F_max, with it the force stays below (on the 2e4 N/m chain
     // of the scaled setting the excess is about the chain's stiffness times the overshoot:
-    // 1.4x here and 1.9x in the matrix at the rigid method's tuned 30 mm/s; 10x on the
+    // 1.4x here and 1.6x in the matrix at the rigid method's tuned 60 mm/s; 10x on the
     // ideal-sensor rows' 1e5 N/m).
     assert!(
         rigid > 10.0 && imp < 10.0 && rigid > imp,
