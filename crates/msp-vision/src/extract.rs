@@ -638,15 +638,7 @@ impl Extractor {
                 what: "shape",
                 reason: e.to_string(),
             })?;
-            let f = r.features;
-            let v = FeatureVector::from_column_slice(&[
-                mouth.x + f.a().x,
-                mouth.y + f.a().y,
-                mouth.x + f.b().x,
-                mouth.y + f.b().y,
-                mouth.x + f.c().x,
-                mouth.y + f.c().y,
-            ]);
+            let v = r.features.translated(&mouth).to_vector();
             Ok((v, mouth, axis, shape))
         };
         let (features, mouth, axis, shape) = features_of(&theta)?;

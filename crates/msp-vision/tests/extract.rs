@@ -21,15 +21,7 @@ fn truth() -> FeatureVector {
     let f = *Workpiece::new(&WorkpieceConfig::paper_1())
         .unwrap()
         .features();
-    let m = mouth();
-    FeatureVector::from_column_slice(&[
-        m.x + f.a().x,
-        m.y + f.a().y,
-        m.x + f.b().x,
-        m.y + f.b().y,
-        m.x + f.c().x,
-        m.y + f.c().y,
-    ])
+    f.translated(&mouth()).to_vector()
 }
 
 fn camera(distance: f64, noise: DepthNoise) -> DepthCamera {
