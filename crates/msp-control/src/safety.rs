@@ -237,6 +237,9 @@ pub struct Guarded<C, const N: usize, const D: usize> {
     last_rejection: Option<Rejection>,
     stop: Option<SafeStop<N, D>>,
     counts: SafetyCounts,
+    /// The last camera covariance judged, and whether it is one (a camera holds its reading
+    /// over many frames: it is factored once, not every step).
+    judged_covariance: Option<(msp_types::FeatureCovariance, bool)>,
 }
 
 impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
@@ -255,6 +258,7 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
             last_rejection: None,
             stop: None,
             counts: SafetyCounts::default(),
+            judged_covariance: None,
         })
     }
 
@@ -289,13 +293,9 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
     /// frame, or `None`.
     pub fn check(&self, frame: &SensorFrame<N, D>) -> Option<Rejection> {
         let bad = |field: String, value: f64| Some(Rejection { field, value });
-        // A camera covariance that is not one is the camera's fault: its reading is dropped
-        // (`plausible_vision`), the frame kept.
-        let mut core = *frame;
-        if let Some(v) = core.vision.as_mut() {
-            v.covariance = None;
-        }
-        if let Err(e) = core.validate() {
+        // (A camera covariance that is not one is the camera's fault: its reading is dropped
+        // by `plausible_vision`, the frame kept.)
+        if let Err(e) = frame.validate() {
             return bad(e.to_string(), f64::NAN);
         }
         let l = &self.limits;
@@ -338,9 +338,14 @@ impl<C: Controller<N, D>, const N: usize, const D: usize> Guarded<C, N, D> {
     fn plausible_vision(&mut self, frame: &SensorFrame<N, D>) -> SensorFrame<N, D> {
         let mut out = *frame;
         if let Some(v) = &frame.vision {
-            let covariance_ok = v
-                .covariance
-                .is_none_or(|c| msp_types::check_covariance("vision.covariance", &c).is_ok());
+            let covariance_ok = v.covariance.is_none_or(|c| match self.judged_covariance {
+                Some((judged, ok)) if judged == c => ok,
+                _ => {
+                    let ok = msp_types::check_covariance("vision.covariance", &c).is_ok();
+                    self.judged_covariance = Some((c, ok));
+                    ok
+                }
+            });
             let l = &self.limits;
             let inside = v.features.as_slice().chunks(D).all(|corner| {
                 corner
@@ -849,7 +854,8 @@ mod tests {
         v.step(&later).unwrap();
         assert!(v.inner.seen.unwrap().vision.is_some());
         // A covariance that is no covariance (a camera's singular fit): the reading dropped,
-        // the frame itself accepted; a proper one passes with its reading.
+        // the frame itself accepted, again while the camera holds it; a proper one passes
+        // with its reading; a NaN in it rejects the frame, as a NaN feature does.
         let good = later.vision.unwrap();
         let mut singular = frame(0.3, 0.0);
         singular.vision = Some(
@@ -862,6 +868,11 @@ mod tests {
             (v.counts().dropped_vision, v.counts().rejected_frames),
             (2, 0)
         );
+        let mut held = frame(0.31, 0.0);
+        held.vision = singular.vision;
+        v.step(&held).unwrap();
+        assert!(v.inner.seen.unwrap().vision.is_none());
+        assert_eq!(v.counts().dropped_vision, 3);
         let mut proper = frame(0.4, 0.0);
         let sigma = msp_types::FeatureCovariance::identity() * 1e-8;
         proper.vision = Some(msp_types::Vision::new(0.37, good.features).with_covariance(sigma));
@@ -870,6 +881,12 @@ mod tests {
             v.inner.seen.unwrap().vision.unwrap().covariance,
             Some(sigma)
         );
+        let mut nan = frame(0.5, 0.0);
+        let mut bad = sigma;
+        bad[(3, 3)] = f64::NAN;
+        nan.vision = Some(msp_types::Vision::new(0.47, good.features).with_covariance(bad));
+        v.step(&nan).unwrap();
+        assert_eq!(v.counts().rejected_frames, 1);
     }
 
     #[test]

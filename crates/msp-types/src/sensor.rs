@@ -5,7 +5,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::contact::Contact;
 use crate::error::{Result, check_all_finite, check_finite};
-use crate::gaussian::check_covariance;
 use crate::triangle::{FeatureCovariance, FeatureVector};
 
 /// A depth-camera reading: the hole features as the camera sees them, `X_e,vision` of (2)
@@ -87,12 +86,13 @@ impl<const N: usize, const D: usize> SensorFrame<N, D> {
         }
     }
 
-    /// Checks that every reading is finite.
+    /// Checks that every reading is finite. Whether a camera's covariance is a covariance
+    /// (symmetric positive definite, [`crate::check_covariance`]) is its consumers' to judge,
+    /// once per reading: a safety layer drops the reading, an estimator names it.
     ///
     /// # Errors
-    /// [`crate::Error::NonFinite`] naming the first offending field, e.g. `frame.f_e[1]`;
-    /// [`crate::Error::NotPositiveDefinite`] naming `frame.vision.covariance` when a camera's
-    /// covariance is not one.
+    /// [`crate::Error::NonFinite`] naming the first offending field, e.g. `frame.f_e[1]` or
+    /// `frame.vision.covariance[14]`.
     pub fn validate(&self) -> Result<()> {
         check_finite("frame.t", self.t)?;
         check_all_finite("frame.q", self.q.iter())?;
@@ -105,7 +105,7 @@ impl<const N: usize, const D: usize> SensorFrame<N, D> {
             check_finite("frame.vision.t_capture", v.t_capture)?;
             check_all_finite("frame.vision.features", v.features.iter())?;
             if let Some(c) = &v.covariance {
-                check_covariance("frame.vision.covariance", c)?;
+                check_all_finite("frame.vision.covariance", c.iter())?;
             }
         }
         Ok(())
@@ -138,18 +138,19 @@ mod tests {
         assert!(
             matches!(e, Error::NonFinite { ref field, .. } if field == "frame.vision.t_capture")
         );
-        // A camera's covariance: accepted when it is one, named when it is not.
+        // A camera's covariance: finite is the frame's check; an indefinite one is raw data
+        // its consumers judge (the frame stays valid).
         let seen = Vision::new(0.0, FeatureVector::zeros());
         f.vision = Some(seen.with_covariance(FeatureCovariance::identity() * 1e-8));
         assert!(f.validate().is_ok());
         let mut c = FeatureCovariance::identity() * 1e-8;
         c[(2, 2)] = -1e-8;
         f.vision = Some(seen.with_covariance(c));
-        let e = f.validate().unwrap_err();
-        assert!(
-            matches!(e, Error::NotPositiveDefinite { ref field, .. } if field == "frame.vision.covariance"),
-            "{e}"
-        );
+        assert!(f.validate().is_ok());
+        assert!(matches!(
+            crate::check_covariance("frame.vision.covariance", &c),
+            Err(Error::NotPositiveDefinite { .. })
+        ));
         c[(2, 2)] = f64::NAN;
         f.vision = Some(seen.with_covariance(c));
         let e = f.validate().unwrap_err();
@@ -159,9 +160,8 @@ mod tests {
         );
         c[(2, 2)] = 1e-8;
         c[(0, 1)] = 5e-9;
-        f.vision = Some(seen.with_covariance(c));
         assert!(matches!(
-            f.validate(),
+            crate::check_covariance("frame.vision.covariance", &c),
             Err(Error::NotPositiveDefinite {
                 reason: "not symmetric",
                 ..

@@ -17,7 +17,9 @@
 //! | 61-228 | flag 2 only: 21 `f64`, the covariance's upper triangle row by row, m^2 |
 //!
 //! Flags 0 and 1 make a [`DATAGRAM_LEN`]-byte datagram, flag 2 a [`COVARIANCE_DATAGRAM_LEN`]-byte
-//! one.
+//! one. The covariance is raw data, like the features: decoding checks that it is finite;
+//! whether it is a covariance (symmetric positive definite) the safety layer judges, and
+//! drops the reading when it is not.
 
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 
@@ -46,9 +48,6 @@ pub enum VisionError {
     /// A reading that is not finite.
     #[error("the camera's reading is not finite")]
     NotFinite,
-    /// A covariance that is not one (not symmetric positive definite).
-    #[error("the camera's covariance: {0}")]
-    Covariance(#[source] msp_types::Error),
     /// The socket.
     #[error("camera stream: {0}")]
     Io(#[from] std::io::Error),
@@ -99,7 +98,8 @@ pub fn encode(sequence: u32, vision: Option<&Vision>) -> Datagram {
 /// The sequence number and the reading of a datagram.
 ///
 /// # Errors
-/// [`VisionError::Malformed`], [`VisionError::NotFinite`], [`VisionError::Covariance`].
+/// [`VisionError::Malformed`], [`VisionError::NotFinite`] (the features, the time or the
+/// covariance).
 pub fn decode(bytes: &[u8]) -> Result<(u32, Option<Vision>), VisionError> {
     let flag = bytes.get(4).copied().unwrap_or(0);
     let expected = match flag {
@@ -132,8 +132,9 @@ pub fn decode(bytes: &[u8]) -> Result<(u32, Option<Vision>), VisionError> {
             c[(i, j)] = f64_at(DATAGRAM_LEN + 8 * k);
             c[(j, i)] = c[(i, j)];
         }
-        let c = msp_types::check_covariance("camera.covariance", &c)
-            .map_err(VisionError::Covariance)?;
+        if !c.iter().all(|x| x.is_finite()) {
+            return Err(VisionError::NotFinite);
+        }
         v = v.with_covariance(c);
     }
     Ok((sequence, Some(v)))
@@ -164,7 +165,6 @@ pub struct CameraStream {
     socket: UdpSocket,
     held: Option<Vision>,
     sequence: u32,
-    dropped: u64,
     buf: [u8; 256],
 }
 
@@ -190,7 +190,6 @@ impl CameraStream {
             socket,
             held: None,
             sequence: 0,
-            dropped: 0,
             buf: [0; 256],
         })
     }
@@ -199,12 +198,6 @@ impl CameraStream {
     pub fn sequence(&self) -> u32 {
         self.sequence
     }
-
-    /// Readings dropped for a covariance that is none (a camera's fault, as the safety
-    /// layer treats it: the stream goes on without them).
-    pub fn dropped(&self) -> u64 {
-        self.dropped
-    }
 }
 
 impl VisionSource for CameraStream {
@@ -212,18 +205,7 @@ impl VisionSource for CameraStream {
         loop {
             match self.socket.recv(&mut self.buf) {
                 Ok(n) => {
-                    let bytes = &self.buf[..n];
-                    let (seq, v) = match decode(bytes) {
-                        // A reading whose covariance is none: dropped, the stream kept.
-                        Err(VisionError::Covariance(_)) => {
-                            self.dropped += 1;
-                            (
-                                u32::from_be_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]),
-                                None,
-                            )
-                        }
-                        other => other?,
-                    };
+                    let (seq, v) = decode(&self.buf[..n])?;
                     // A datagram overtaken on the way keeps the newer reading.
                     if seq > self.sequence {
                         self.sequence = seq;
@@ -296,16 +278,25 @@ mod tests {
                 len: COVARIANCE_DATAGRAM_LEN
             })
         ));
+        // An indefinite covariance is delivered as sent (the safety layer judges it); a NaN
+        // in it is not finite.
         let mut indefinite = c;
         indefinite[(3, 3)] = -1e-8;
-        let d = encode(4, Some(&v.with_covariance(indefinite)));
-        let e = decode(d.as_bytes()).unwrap_err();
-        assert!(matches!(e, VisionError::Covariance(_)), "{e}");
-        assert!(e.to_string().contains("camera.covariance"), "{e}");
+        let odd = v.with_covariance(indefinite);
+        assert_eq!(
+            decode(encode(4, Some(&odd)).as_bytes()).unwrap(),
+            (4, Some(odd))
+        );
+        let mut nan = c;
+        nan[(2, 5)] = f64::NAN;
+        assert!(matches!(
+            decode(encode(5, Some(&v.with_covariance(nan))).as_bytes()),
+            Err(VisionError::NotFinite)
+        ));
     }
 
     #[test]
-    fn the_stream_drops_a_reading_with_a_bad_covariance_and_goes_on() {
+    fn the_stream_delivers_each_reading_as_sent_and_fails_on_a_malformed_datagram() {
         let server = UdpSocket::bind("127.0.0.1:0").unwrap();
         let mut stream = CameraStream::subscribe(server.local_addr().unwrap()).unwrap();
         let mut buf = [0u8; 16];
@@ -331,8 +322,7 @@ mod tests {
         server
             .send_to(encode(2, Some(&bad)).as_bytes(), client)
             .unwrap();
-        assert_eq!(wait(&mut stream, 2), None);
-        assert_eq!(stream.dropped(), 1);
+        assert_eq!(wait(&mut stream, 2), Some(bad));
         server
             .send_to(encode(3, Some(&good)).as_bytes(), client)
             .unwrap();
@@ -363,7 +353,8 @@ mod tests {
             bytes[4] = 2;
             if let Ok((_, Some(v))) = decode(&bytes) {
                 let c = v.covariance.expect("flag 2 carries a covariance");
-                proptest::prop_assert!(msp_types::check_covariance("c", &c).is_ok());
+                proptest::prop_assert!(c.iter().all(|x| x.is_finite()));
+                proptest::prop_assert_eq!(c, c.transpose());
             }
         }
 
