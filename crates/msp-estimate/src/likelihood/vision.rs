@@ -101,11 +101,16 @@ pub struct VisionLikelihood {
     d_v: f64,
     sigma: VisionSigma,
     reading: Option<FeatureVector>,
-    /// `L^-1 / sqrt(2)` for the reading's `Sigma = L L^T` (lower triangular), when it has one:
-    /// the log-likelihood is `-|W (z - v)|^2`.
-    whiten: Option<FeatureCovariance>,
-    /// The reading's own `Sigma`, when it is used.
-    image_sigma: Option<FeatureCovariance>,
+    /// The reading's own `Sigma`, when it is used, with `W = L^-1 / sqrt(2)` for
+    /// `Sigma = L L^T` (lower triangular): the log-likelihood is then `-|W (z - v)|^2`.
+    image: Option<ImageSigma>,
+}
+
+/// A reading's own `Sigma` and its whitening.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ImageSigma {
+    sigma: FeatureCovariance,
+    whiten: FeatureCovariance,
 }
 
 impl VisionLikelihood {
@@ -120,8 +125,7 @@ impl VisionLikelihood {
             d_v: config.d_v_m,
             sigma: config.sigma,
             reading: None,
-            whiten: None,
-            image_sigma: None,
+            image: None,
         })
     }
 
@@ -147,8 +151,8 @@ impl VisionLikelihood {
 
     /// The prepared reading and its own `Sigma`, when it counts and `Sigma` is the image's.
     pub fn image_reading(&self) -> Option<(&FeatureVector, &FeatureCovariance)> {
-        match (&self.reading, &self.whiten, &self.image_sigma) {
-            (Some(v), Some(_), Some(s)) => Some((v, s)),
+        match (&self.reading, &self.image) {
+            (Some(v), Some(image)) => Some((v, &image.sigma)),
             _ => None,
         }
     }
@@ -175,8 +179,8 @@ impl Likelihood for VisionLikelihood {
         // The image's Sigma, symmetrised as it was validated.
         let image = match (self.sigma, &m.vision_covariance) {
             (VisionSigma::Image, Some(c)) => {
-                let c = (c + c.transpose()) * 0.5;
-                whitening(&c).map(|w| (w, c))
+                let sigma = (c + c.transpose()) * 0.5;
+                whitening(&sigma).map(|whiten| ImageSigma { sigma, whiten })
             }
             _ => None,
         };
@@ -186,17 +190,14 @@ impl Likelihood for VisionLikelihood {
         // carry a likelihood far sharper than the touch's).
         let own_answer = image.is_some() && m.contact.is_none();
         self.reading = m.vision.filter(|_| own_answer || self.visible(d_r));
-        (self.whiten, self.image_sigma) = match image {
-            Some((w, c)) if self.reading.is_some() => (Some(w), Some(c)),
-            _ => (None, None),
-        };
+        self.image = image.filter(|_| self.reading.is_some());
         self.reading.is_some()
     }
 
     #[inline]
     fn log_likelihood(&self, z: &FeatureVector) -> f64 {
-        match (&self.reading, &self.whiten) {
-            (Some(v), Some(w)) => {
+        match (&self.reading, &self.image) {
+            (Some(v), Some(ImageSigma { whiten: w, .. })) => {
                 // W is lower triangular: only its 21 entries on and below the diagonal count.
                 let d = z - v;
                 let mut sum = 0.0;
