@@ -25,6 +25,9 @@ const V: f64 = 0.004_928_673_233_99;
 pub(crate) struct Tables {
     /// `x[0] = V / f(R)` (the base layer's virtual width), `x[1] = R`, ..., `x[256] = 0`.
     x: [f64; LAYERS + 1],
+    /// `x[i] 2^-24` (exact: a power of two), the layer width per step of the signed integer
+    /// uniform of [`ZigguratNormal::fast`].
+    x_step: [f64; LAYERS],
     /// `f(x[i])`.
     f: [f64; LAYERS + 1],
 }
@@ -48,7 +51,8 @@ pub(crate) fn tables() -> &'static Tables {
         for i in 0..=LAYERS {
             f[i] = pdf(x[i]);
         }
-        Tables { x, f }
+        let x_step = core::array::from_fn(|i| x[i] * (1.0 / 16_777_216.0));
+        Tables { x, x_step, f }
     })
 }
 
@@ -62,10 +66,12 @@ impl ZigguratNormal {
     #[inline]
     fn fast(t: &Tables, bits: u32) -> Result<f64, (usize, f64)> {
         let i = (bits & 0xff) as usize;
-        // Signed uniform in (-1, 1) from the top 24 bits, centred on the grid so that it is
-        // exactly symmetric.
-        let u = ((bits >> 8) as f64 + 0.5) * (1.0 / 8_388_608.0) - 1.0;
-        let x = u * t.x[i];
+        // Signed uniform u = (m + 1/2) 2^-23 - 1 in (-1, 1) from the top 24 bits `m`, centred
+        // on the grid so that it is exactly symmetric: u = k 2^-24 with the odd integer
+        // k = 2 m + 1 - 2^24, so x = u x[i] = k (x[i] 2^-24), the exact product rounded once
+        // either way (`x_step` is exact), in three integer operations and one product.
+        let k = ((bits >> 7) | 1) as i32 - (1 << 24);
+        let x = f64::from(k) * t.x_step[i];
         if x.abs() < t.x[i + 1] {
             Ok(x)
         } else {
@@ -229,6 +235,33 @@ mod tests {
         ZigguratNormal.fill(rng, &mut odd);
         let m = odd.iter().sum::<f64>() / odd.len() as f64;
         assert!(m.abs() < 4.0 / (odd.len() as f64).sqrt());
+    }
+
+    /// The fast path's integer form of the signed uniform gives the values of its defining
+    /// form `((m + 1/2) 2^-23 - 1) x[i]` bit for bit: every layer at the ends and the middle
+    /// of the grid, and a million random draws.
+    #[test]
+    fn the_integer_uniform_is_the_defining_one() {
+        let t = tables();
+        let defining = |bits: u32| {
+            let i = (bits & 0xff) as usize;
+            ((f64::from(bits >> 8) + 0.5) * (1.0 / 8_388_608.0) - 1.0) * t.x[i]
+        };
+        let fast = |bits: u32| match ZigguratNormal::fast(t, bits) {
+            Ok(v) | Err((_, v)) => v,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let edges = [0u32, 1, 2, 0x7f_ffff, 0x80_0000, 0x80_0001, 0xff_fffe, 0xff_ffff];
+        let cases = (0..256u32)
+            .flat_map(|i| edges.iter().map(move |&m| (m << 8) | i))
+            .chain((0..1_000_000).map(|_| rng.next_u32()));
+        for bits in cases {
+            assert_eq!(
+                fast(bits).to_bits(),
+                defining(bits).to_bits(),
+                "bits {bits:#010x}"
+            );
+        }
     }
 
     #[test]
