@@ -251,7 +251,9 @@ mod tests {
             Ok(v) | Err((_, v)) => v,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let edges = [0u32, 1, 2, 0x7f_ffff, 0x80_0000, 0x80_0001, 0xff_fffe, 0xff_ffff];
+        let edges = [
+            0u32, 1, 2, 0x7f_ffff, 0x80_0000, 0x80_0001, 0xff_fffe, 0xff_ffff,
+        ];
         let cases = (0..256u32)
             .flat_map(|i| edges.iter().map(move |&m| (m << 8) | i))
             .chain((0..1_000_000).map(|_| rng.next_u32()));
