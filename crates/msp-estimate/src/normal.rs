@@ -23,11 +23,13 @@ const R: f64 = 3.654_152_885_361_009;
 const V: f64 = 0.004_928_673_233_99;
 
 pub(crate) struct Tables {
-    /// `x[0] = V / f(R)` (the base layer's virtual width), `x[1] = R`, ..., `x[256] = 0`.
-    x: [f64; LAYERS + 1],
     /// `x[i] 2^-24` (exact: a power of two), the layer width per step of the signed integer
-    /// uniform of [`ZigguratNormal::fast`].
+    /// uniform of [`ZigguratNormal::fast`], with the layers' edges `x` of [`edges`].
     x_step: [f64; LAYERS],
+    /// The fast path's edge as an integer: `|k| < k_edge[i]` exactly when the abscissa
+    /// `k x_step[i]` (rounded) lies inside `x[i+1]`, the rounded product being monotone in
+    /// `|k|`. The branch then waits on one load and an integer compare, not on the product.
+    k_edge: [u32; LAYERS],
     /// `f(x[i])`.
     f: [f64; LAYERS + 1],
 }
@@ -37,22 +39,44 @@ fn pdf(x: f64) -> f64 {
     (-0.5 * x * x).exp()
 }
 
+/// The layers' edges: `x[0] = V / f(R)` (the base layer's virtual width), `x[1] = R`, ...,
+/// `x[256] = 0`.
+fn edges() -> [f64; LAYERS + 1] {
+    let mut x = [0.0; LAYERS + 1];
+    x[0] = V / pdf(R);
+    x[1] = R;
+    for i in 1..LAYERS - 1 {
+        x[i + 1] = (-2.0 * (V / x[i] + pdf(x[i])).ln()).sqrt();
+    }
+    x[LAYERS] = 0.0;
+    x
+}
+
+/// The least `n` in `0..=2^24` with `n step >= edge` (rounded), `2^24` if none: the fast
+/// path accepts `|k| < n` (and `|k| < 2^24` always).
+fn integer_edge(step: f64, edge: f64) -> u32 {
+    const TOP: u32 = 1 << 24;
+    let mut k = (edge / step).ceil().clamp(0.0, f64::from(TOP)) as u32;
+    while k > 0 && f64::from(k - 1) * step >= edge {
+        k -= 1;
+    }
+    while k < TOP && f64::from(k) * step < edge {
+        k += 1;
+    }
+    k
+}
+
 pub(crate) fn tables() -> &'static Tables {
     static TABLES: OnceLock<Tables> = OnceLock::new();
     TABLES.get_or_init(|| {
-        let mut x = [0.0; LAYERS + 1];
-        x[0] = V / pdf(R);
-        x[1] = R;
-        for i in 1..LAYERS - 1 {
-            x[i + 1] = (-2.0 * (V / x[i] + pdf(x[i])).ln()).sqrt();
-        }
-        x[LAYERS] = 0.0;
+        let x = edges();
         let mut f = [0.0; LAYERS + 1];
         for i in 0..=LAYERS {
             f[i] = pdf(x[i]);
         }
-        let x_step = core::array::from_fn(|i| x[i] * (1.0 / 16_777_216.0));
-        Tables { x, x_step, f }
+        let x_step: [f64; LAYERS] = core::array::from_fn(|i| x[i] * (1.0 / 16_777_216.0));
+        let k_edge = core::array::from_fn(|i| integer_edge(x_step[i], x[i + 1]));
+        Tables { x_step, k_edge, f }
     })
 }
 
@@ -72,7 +96,8 @@ impl ZigguratNormal {
         // either way (`x_step` is exact), in three integer operations and one product.
         let k = ((bits >> 7) | 1) as i32 - (1 << 24);
         let x = f64::from(k) * t.x_step[i];
-        if x.abs() < t.x[i + 1] {
+        // |x| < x[i+1], decided on the integer (`k_edge`).
+        if k.unsigned_abs() < t.k_edge[i] {
             Ok(x)
         } else {
             Err((i, x))
@@ -182,13 +207,18 @@ mod tests {
     #[test]
     fn tables_close_the_ziggurat() {
         let t = tables();
+        let x = edges();
+        // The step table is the edges scaled by 2^-24, exactly.
+        for (step, edge) in t.x_step.iter().zip(&x) {
+            assert_eq!(step * 16_777_216.0, *edge);
+        }
         // Every layer has area V: x[i] (f(x[i+1]) - f(x[i])) = V.
-        for i in 1..LAYERS - 1 {
-            let area = t.x[i] * (t.f[i + 1] - t.f[i]);
+        for (i, edge) in x.iter().enumerate().take(LAYERS - 1).skip(1) {
+            let area = edge * (t.f[i + 1] - t.f[i]);
             assert!((area / V - 1.0).abs() < 1e-9, "layer {i}: {area}");
         }
         // The top layer closes at the mode: x[255] (1 - f(x[255])) = V.
-        let top = t.x[LAYERS - 1] * (1.0 - t.f[LAYERS - 1]);
+        let top = x[LAYERS - 1] * (1.0 - t.f[LAYERS - 1]);
         assert!((top / V - 1.0).abs() < 1e-6, "{top}");
         // The base layer: R f(R) + tail area = V.
         let tail = (std::f64::consts::PI / 2.0).sqrt() * 2.0 * (1.0 - normal_cdf(R));
@@ -238,31 +268,46 @@ mod tests {
     }
 
     /// The fast path's integer form of the signed uniform gives the values of its defining
-    /// form `((m + 1/2) 2^-23 - 1) x[i]` bit for bit: every layer at the ends and the middle
-    /// of the grid, and a million random draws.
+    /// form `((m + 1/2) 2^-23 - 1) x[i]` bit for bit, and its integer edge the decision
+    /// `|x| < x[i+1]`: every layer at the ends and the middle of the grid and on both sides of
+    /// its edge, and a million random draws.
     #[test]
     fn the_integer_uniform_is_the_defining_one() {
         let t = tables();
+        let edge = edges();
         let defining = |bits: u32| {
             let i = (bits & 0xff) as usize;
-            ((f64::from(bits >> 8) + 0.5) * (1.0 / 8_388_608.0) - 1.0) * t.x[i]
+            ((f64::from(bits >> 8) + 0.5) * (1.0 / 8_388_608.0) - 1.0) * edge[i]
         };
         let fast = |bits: u32| match ZigguratNormal::fast(t, bits) {
-            Ok(v) | Err((_, v)) => v,
+            Ok(v) => (v, true),
+            Err((_, v)) => (v, false),
         };
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let edges = [
             0u32, 1, 2, 0x7f_ffff, 0x80_0000, 0x80_0001, 0xff_fffe, 0xff_ffff,
         ];
+        // The grid index m whose |k| = |2 m + 1 - 2^24| is k_edge - 1, k_edge or k_edge + 1 (each
+        // sign), where the decision turns.
+        let around_edge = (0..256u32).flat_map(|i| {
+            let e = i64::from(t.k_edge[i as usize]);
+            [e - 1, e, e + 1]
+                .into_iter()
+                .flat_map(|a| [a, -a])
+                .map(|k| (k + (1 << 24) - 1).div_euclid(2))
+                .filter(|m| (0..1 << 24).contains(m))
+                .map(move |m| ((m as u32) << 8) | i)
+        });
         let cases = (0..256u32)
             .flat_map(|i| edges.iter().map(move |&m| (m << 8) | i))
+            .chain(around_edge)
             .chain((0..1_000_000).map(|_| rng.next_u32()));
         for bits in cases {
-            assert_eq!(
-                fast(bits).to_bits(),
-                defining(bits).to_bits(),
-                "bits {bits:#010x}"
-            );
+            let (x, inside) = fast(bits);
+            let want = defining(bits);
+            assert_eq!(x.to_bits(), want.to_bits(), "bits {bits:#010x}");
+            let i = (bits & 0xff) as usize;
+            assert_eq!(inside, want.abs() < edge[i + 1], "bits {bits:#010x}");
         }
     }
 
