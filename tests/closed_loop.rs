@@ -27,9 +27,9 @@ use msp::control::{
 use msp::estimate::Integration;
 use msp::plant::{SimulateOptions, StopReason, WorldConfig, planar_world_at, simulate};
 use msp::types::{Controller, Decision, FeatureBelief, TaskSpec, feature_covariance};
+use msp_estimate::Xoshiro256PlusPlusX4;
 use nalgebra::Vector2;
 use rand::SeedableRng;
-use rand::rngs::Xoshiro256PlusPlus;
 
 /// The plant's step, s.
 const PLANT_STEP: f64 = 50e-6;
@@ -151,7 +151,7 @@ fn insert(seed: u64, c: Conditions) -> Run {
     config.estimator.integration = Integration::Product;
     let task = TaskSpec::new(5.0, 7.5, 10.0).unwrap();
     // The world draws its noise from ChaCha8 on the seed, the particles from xoshiro256++.
-    let rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let rng = Xoshiro256PlusPlusX4::seed_from_u64(seed);
     let mut msp = MspController::new(inner, config, task, initial, rng).unwrap();
 
     let options = SimulateOptions {

@@ -16,12 +16,12 @@ use msp_control::{
     SlidingModeGains,
 };
 use msp_correct::{Corrector, CorrectorConfig, Observation};
+use msp_estimate::Xoshiro256PlusPlusX4;
 use msp_estimate::{Estimator, EstimatorConfig, Measurement};
 use msp_evidence::decision::{Decider, DecisionConfig, ForceReading};
 use msp_types::{FeatureBelief, HoleFeatures, Robot, SensorFrame, WallClassifier};
 use nalgebra::{Matrix2x4, Vector2, Vector4, Vector6};
 use rand::SeedableRng;
-use rand::rngs::Xoshiro256PlusPlus;
 
 /// Kinematics of a planar serial arm with four revolute joints (the bench's own model: this
 /// crate never depends on the plant).
@@ -128,7 +128,7 @@ fn msp_cycle(c: &mut Criterion) {
     let measurement = Measurement::from_contact(x, force, &WallClassifier::default()).unwrap();
     let observation =
         Observation::new(x, Vector2::new(0.02, 0.0)).with_contact(measurement.contact);
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    let mut rng = Xoshiro256PlusPlusX4::seed_from_u64(1);
     let mut group = c.benchmark_group("msp/cycle");
     group.bench_function("1000", |bench| {
         bench.iter(|| {

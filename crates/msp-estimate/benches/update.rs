@@ -7,11 +7,11 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use msp_estimate::Xoshiro256PlusPlusX4;
 use msp_estimate::{Estimator, EstimatorConfig, Measurement, SamplerKind};
 use msp_types::{FeatureBelief, FeatureVector, HoleFeatures, Wall, WallClassifier};
 use nalgebra::{Rotation2, Vector2};
 use rand::SeedableRng;
-use rand::rngs::Xoshiro256PlusPlus;
 use rand_chacha::ChaCha8Rng;
 
 fn bench_updates(c: &mut Criterion) {
@@ -40,7 +40,7 @@ fn bench_updates(c: &mut Criterion) {
             };
             config.sampler.kind = kind;
             let mut estimator = Estimator::new(config).unwrap();
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+            let mut rng = Xoshiro256PlusPlusX4::seed_from_u64(1);
             group.throughput(Throughput::Elements(n as u64));
             group.bench_with_input(BenchmarkId::from_parameter(n), &n, |bench, _| {
                 bench.iter(|| {

@@ -52,11 +52,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod chains;
 pub mod config;
 pub mod conjugate;
 pub mod diagnostics;
 pub mod error;
 pub mod estimator;
+pub mod generator;
 pub mod hmc;
 pub mod integration;
 pub mod likelihood;
@@ -72,6 +74,7 @@ pub mod weights;
 pub use config::EstimatorConfig;
 pub use error::{EstimateError, Result};
 pub use estimator::{Estimate, Estimator};
+pub use generator::Xoshiro256PlusPlusX4;
 pub use hmc::{Hmc, HmcConfig};
 pub use integration::Integration;
 pub use likelihood::{Channel, Likelihood, PositionModel, VisionSigma};

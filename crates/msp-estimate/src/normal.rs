@@ -1,11 +1,17 @@
-//! A fast standard-normal generator: the ziggurat method (Marsaglia and Tsang, 2000) with 256
+//! A fast standard-normal generator: the ziggurat method (Marsaglia and Tsang, 2000) with 1024
 //! layers, two draws per 64-bit random word.
 //!
-//! Each draw uses 32 random bits: 8 pick the layer and 24 give a signed uniform in `[-1, 1)`,
-//! so a value is resolved to `2^-23` of its layer width (about `4e-7` standard deviations):
-//! ample for Monte Carlo particles, and half the random bits of a 64-bit-per-draw ziggurat.
-//! The rare slow paths (the wedges and the tail beyond `r = 3.654`) are exact. The tables are
-//! computed once, on first use, into a static (no heap).
+//! Each draw uses 32 random bits: 10 pick the layer and 22 give a signed uniform in `(-1, 1)`,
+//! so a value is resolved to `2^-21` of its layer's half-width (about `2e-6` standard
+//! deviations at the widest): ample for Monte Carlo particles, and half the random bits of a
+//! 64-bit-per-draw ziggurat. With 1024 layers 0.43 % of the draws leave the fast rectangles
+//! (1.5 % with 256), and those rare slow paths (the wedges and the tail beyond `r = 4.039`) are
+//! exact. The tables are computed once, on first use, into a static (no heap).
+//!
+//! [`ZigguratNormal::fill`] takes the words of up to 64 pairs at once, by one
+//! [`rand::Rng::fill_bytes`] (a block generator such as
+//! [`crate::generator::Xoshiro256PlusPlusX4`] fills them a vector at a time), then the
+//! slow paths take further words from the generator as they arise.
 //!
 //! The sampler draws `N x 6` normals per update, so this is the estimator's largest cost
 //! after the random generator itself.
@@ -16,20 +22,32 @@ use rand::{Rng, RngExt};
 use rand_distr::Distribution;
 
 /// Number of ziggurat layers.
-const LAYERS: usize = 256;
-/// Right edge of the base layer for 256 layers.
-const R: f64 = 3.654_152_885_361_009;
+const LAYERS: usize = 1024;
+/// The random bits that pick the layer (`2^LAYER_BITS = LAYERS`).
+const LAYER_BITS: u32 = 10;
+/// The random bits of the signed uniform.
+const UNIFORM_BITS: u32 = 32 - LAYER_BITS;
+/// Right edge of the base layer for 1024 layers.
+const R: f64 = 4.038_849_846_109_504;
 /// Area of each layer (under `exp(-x^2 / 2)`, one side).
-const V: f64 = 0.004_928_673_233_99;
+const V: f64 = 0.001_226_324_646_353_089_3;
+/// Pairs of draws per block of words of [`ZigguratNormal::fill`].
+pub const PAIRS_PER_BLOCK: usize = 64;
+
+/// One layer's fast-path data, together so that a draw touches one cache line.
+#[derive(Debug, Clone, Copy, Default)]
+struct Layer {
+    /// `x[i] 2^-22` (exact: a power of two), the layer width per step of the signed integer
+    /// uniform of [`ZigguratNormal::fast`], with the layers' edges `x` of [`edges`].
+    step: f64,
+    /// The fast path's edge as an integer: `|k| < edge` exactly when the abscissa `k step`
+    /// (rounded) lies inside `x[i+1]`, the rounded product being monotone in `|k|`. The
+    /// branch then waits on one load and an integer compare, not on the product.
+    edge: u32,
+}
 
 pub(crate) struct Tables {
-    /// `x[i] 2^-24` (exact: a power of two), the layer width per step of the signed integer
-    /// uniform of [`ZigguratNormal::fast`], with the layers' edges `x` of [`edges`].
-    x_step: [f64; LAYERS],
-    /// The fast path's edge as an integer: `|k| < k_edge[i]` exactly when the abscissa
-    /// `k x_step[i]` (rounded) lies inside `x[i+1]`, the rounded product being monotone in
-    /// `|k|`. The branch then waits on one load and an integer compare, not on the product.
-    k_edge: [u32; LAYERS],
+    layers: [Layer; LAYERS],
     /// `f(x[i])`.
     f: [f64; LAYERS + 1],
 }
@@ -40,7 +58,7 @@ fn pdf(x: f64) -> f64 {
 }
 
 /// The layers' edges: `x[0] = V / f(R)` (the base layer's virtual width), `x[1] = R`, ...,
-/// `x[256] = 0`.
+/// `x[1024] = 0`.
 fn edges() -> [f64; LAYERS + 1] {
     let mut x = [0.0; LAYERS + 1];
     x[0] = V / pdf(R);
@@ -52,10 +70,10 @@ fn edges() -> [f64; LAYERS + 1] {
     x
 }
 
-/// The least `n` in `0..=2^24` with `n step >= edge` (rounded), `2^24` if none: the fast
-/// path accepts `|k| < n` (and `|k| < 2^24` always).
+/// The least `n` in `0..=2^22` with `n step >= edge` (rounded), `2^22` if none: the fast
+/// path accepts `|k| < n` (and `|k| < 2^22` always).
 fn integer_edge(step: f64, edge: f64) -> u32 {
-    const TOP: u32 = 1 << 24;
+    const TOP: u32 = 1 << UNIFORM_BITS;
     let mut k = (edge / step).ceil().clamp(0.0, f64::from(TOP)) as u32;
     while k > 0 && f64::from(k - 1) * step >= edge {
         k -= 1;
@@ -74,30 +92,37 @@ pub(crate) fn tables() -> &'static Tables {
         for i in 0..=LAYERS {
             f[i] = pdf(x[i]);
         }
-        let x_step: [f64; LAYERS] = core::array::from_fn(|i| x[i] * (1.0 / 16_777_216.0));
-        let k_edge = core::array::from_fn(|i| integer_edge(x_step[i], x[i + 1]));
-        Tables { x_step, k_edge, f }
+        let layers = core::array::from_fn(|i| {
+            let step = x[i] * (1.0 / f64::from(1u32 << UNIFORM_BITS));
+            Layer {
+                step,
+                edge: integer_edge(step, x[i + 1]),
+            }
+        });
+        Tables { layers, f }
     })
 }
 
-/// The standard normal `N(0, 1)` by a 256-layer ziggurat on 32-bit draws.
+/// The standard normal `N(0, 1)` by a 1024-layer ziggurat on 32-bit draws.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ZigguratNormal;
 
 impl ZigguratNormal {
-    /// One draw from the 32 random bits `bits`, or `None` (probability about 1 %) when the
-    /// point fell outside the fast rectangle, in which case [`ZigguratNormal::slow`] finishes.
+    /// One draw from the 32 random bits `bits`, or the layer and abscissa (probability
+    /// 0.43 %) when the point fell outside the fast rectangle, in which case
+    /// [`ZigguratNormal::slow`] finishes.
     #[inline]
     fn fast(t: &Tables, bits: u32) -> Result<f64, (usize, f64)> {
-        let i = (bits & 0xff) as usize;
-        // Signed uniform u = (m + 1/2) 2^-23 - 1 in (-1, 1) from the top 24 bits `m`, centred
-        // on the grid so that it is exactly symmetric: u = k 2^-24 with the odd integer
-        // k = 2 m + 1 - 2^24, so x = u x[i] = k (x[i] 2^-24), the exact product rounded once
-        // either way (`x_step` is exact), in three integer operations and one product.
-        let k = ((bits >> 7) | 1) as i32 - (1 << 24);
-        let x = f64::from(k) * t.x_step[i];
-        // |x| < x[i+1], decided on the integer (`k_edge`).
-        if k.unsigned_abs() < t.k_edge[i] {
+        let i = (bits & (LAYERS as u32 - 1)) as usize;
+        // Signed uniform u = (m + 1/2) 2^-21 - 1 in (-1, 1) from the top 22 bits `m`, centred
+        // on the grid so that it is exactly symmetric: u = k 2^-22 with the odd integer
+        // k = 2 m + 1 - 2^22, so x = u x[i] = k (x[i] 2^-22), the exact product rounded once
+        // either way (`step` is exact), in three integer operations and one product.
+        let k = ((bits >> (LAYER_BITS - 1)) | 1) as i32 - (1 << UNIFORM_BITS);
+        let layer = t.layers[i];
+        let x = f64::from(k) * layer.step;
+        // |x| < x[i+1], decided on the integer (`edge`).
+        if k.unsigned_abs() < layer.edge {
             Ok(x)
         } else {
             Err((i, x))
@@ -107,6 +132,7 @@ impl ZigguratNormal {
     /// The exact slow path for layer `i` at abscissa `x`: the tail for the base layer, the
     /// wedge test otherwise; draws afresh until it accepts.
     #[cold]
+    #[inline(never)]
     fn slow<R: Rng + ?Sized>(t: &Tables, rng: &mut R, mut i: usize, mut x: f64) -> f64 {
         loop {
             if i == 0 {
@@ -135,34 +161,53 @@ impl ZigguratNormal {
         }
     }
 
-    /// Two draws from one 64-bit word (the low half first), as [`ZigguratNormal::fill`]
-    /// makes each pair.
+    /// Two draws from the 64-bit word `word` (the low half first), the slow paths drawing
+    /// further words from `rng`.
     #[inline(always)]
-    pub(crate) fn pair<R: Rng + ?Sized>(t: &Tables, rng: &mut R) -> (f64, f64) {
-        let bits = rng.next_u64();
-        let first = match Self::fast(t, bits as u32) {
+    pub(crate) fn pair<R: Rng + ?Sized>(t: &Tables, word: u64, rng: &mut R) -> (f64, f64) {
+        let first = match Self::fast(t, word as u32) {
             Ok(v) => v,
             Err((i, x)) => Self::slow(t, rng, i, x),
         };
-        let second = match Self::fast(t, (bits >> 32) as u32) {
+        let second = match Self::fast(t, (word >> 32) as u32) {
             Ok(v) => v,
             Err((i, x)) => Self::slow(t, rng, i, x),
         };
         (first, second)
     }
 
-    /// Fills `out` with independent standard normal draws, two per 64-bit word.
+    /// Fills `out` with independent standard normal draws, two per 64-bit word: each block of
+    /// up to [`PAIRS_PER_BLOCK`] pairs takes its words by one [`rand::Rng::fill_bytes`], then
+    /// the block's slow paths take further words; an odd last value takes a `u32`.
     #[inline]
     pub fn fill<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) {
         let t = tables();
-        let mut chunks = out.chunks_exact_mut(2);
-        for pair in &mut chunks {
-            (pair[0], pair[1]) = Self::pair(t, rng);
+        let mut words = [[0u8; 8]; PAIRS_PER_BLOCK];
+        let (pairs, odd) = out.as_chunks_mut::<2>();
+        for block in pairs.chunks_mut(PAIRS_PER_BLOCK) {
+            let words = draw_words(rng, &mut words, block.len());
+            for (pair, word) in block.iter_mut().zip(words) {
+                let (a, b) = Self::pair(t, u64::from_le_bytes(*word), rng);
+                *pair = [a, b];
+            }
         }
-        for v in chunks.into_remainder() {
+        for v in odd {
             *v = self.sample(rng);
         }
     }
+}
+
+/// The first `len` entries of `buffer` filled with words from `rng` by one
+/// [`rand::Rng::fill_bytes`] (little-endian), and returned.
+#[inline(always)]
+pub(crate) fn draw_words<'a, R: Rng + ?Sized>(
+    rng: &mut R,
+    buffer: &'a mut [[u8; 8]],
+    len: usize,
+) -> &'a [[u8; 8]] {
+    let words = &mut buffer[..len];
+    rng.fill_bytes(words.as_flattened_mut());
+    words
 }
 
 impl Distribution<f64> for ZigguratNormal {
@@ -209,17 +254,27 @@ mod tests {
         let t = tables();
         let x = edges();
         // The step table is the edges scaled by 2^-24, exactly.
-        for (step, edge) in t.x_step.iter().zip(&x) {
-            assert_eq!(step * 16_777_216.0, *edge);
+        for (layer, edge) in t.layers.iter().zip(&x) {
+            assert_eq!(layer.step * 4_194_304.0, *edge);
         }
         // Every layer has area V: x[i] (f(x[i+1]) - f(x[i])) = V.
         for (i, edge) in x.iter().enumerate().take(LAYERS - 1).skip(1) {
             let area = edge * (t.f[i + 1] - t.f[i]);
             assert!((area / V - 1.0).abs() < 1e-9, "layer {i}: {area}");
         }
-        // The top layer closes at the mode: x[255] (1 - f(x[255])) = V.
+        // The top layer closes at the mode: x[1023] (1 - f(x[1023])) = V.
         let top = x[LAYERS - 1] * (1.0 - t.f[LAYERS - 1]);
         assert!((top / V - 1.0).abs() < 1e-6, "{top}");
+        // 0.43 % of the draws leave the fast rectangles: 1 - sum x[i+1] / x[i] / 1024.
+        let rate = 1.0 - (0..LAYERS).map(|i| x[i + 1] / x[i]).sum::<f64>() / LAYERS as f64;
+        assert!((rate - 0.004_276_6).abs() < 1e-6, "{rate}");
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let n = 2_000_000;
+        let slow = (0..n)
+            .filter(|_| ZigguratNormal::fast(t, rng.next_u32()).is_err())
+            .count() as f64;
+        let sd = (n as f64 * rate).sqrt();
+        assert!((slow - n as f64 * rate).abs() < 4.0 * sd, "{slow}");
         // The base layer: R f(R) + tail area = V.
         let tail = (std::f64::consts::PI / 2.0).sqrt() * 2.0 * (1.0 - normal_cdf(R));
         assert!(((R * pdf(R) + tail) / V - 1.0).abs() < 1e-6);
@@ -227,9 +282,10 @@ mod tests {
 
     #[test]
     fn draws_are_standard_normal() {
-        // On ChaCha8 and on xoshiro256++ (the strategy's generator).
+        // On ChaCha8, on xoshiro256++ and on four xoshiro256++ streams (the strategy's).
         standard_normal_on(&mut ChaCha8Rng::seed_from_u64(42));
         standard_normal_on(&mut rand::rngs::Xoshiro256PlusPlus::seed_from_u64(42));
+        standard_normal_on(&mut crate::Xoshiro256PlusPlusX4::seed_from_u64(42));
     }
 
     fn standard_normal_on<G: Rng>(rng: &mut G) {
@@ -276,8 +332,8 @@ mod tests {
         let t = tables();
         let edge = edges();
         let defining = |bits: u32| {
-            let i = (bits & 0xff) as usize;
-            ((f64::from(bits >> 8) + 0.5) * (1.0 / 8_388_608.0) - 1.0) * edge[i]
+            let i = (bits & 0x3ff) as usize;
+            ((f64::from(bits >> 10) + 0.5) * (1.0 / 2_097_152.0) - 1.0) * edge[i]
         };
         let fast = |bits: u32| match ZigguratNormal::fast(t, bits) {
             Ok(v) => (v, true),
@@ -285,28 +341,28 @@ mod tests {
         };
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let edges = [
-            0u32, 1, 2, 0x7f_ffff, 0x80_0000, 0x80_0001, 0xff_fffe, 0xff_ffff,
+            0u32, 1, 2, 0x1f_ffff, 0x20_0000, 0x20_0001, 0x3f_fffe, 0x3f_ffff,
         ];
-        // The grid index m whose |k| = |2 m + 1 - 2^24| is k_edge - 1, k_edge or k_edge + 1 (each
+        // The grid index m whose |k| = |2 m + 1 - 2^22| is edge - 1, edge or edge + 1 (each
         // sign), where the decision turns.
-        let around_edge = (0..256u32).flat_map(|i| {
-            let e = i64::from(t.k_edge[i as usize]);
+        let around_edge = (0..1024u32).flat_map(|i| {
+            let e = i64::from(t.layers[i as usize].edge);
             [e - 1, e, e + 1]
                 .into_iter()
                 .flat_map(|a| [a, -a])
-                .map(|k| (k + (1 << 24) - 1).div_euclid(2))
-                .filter(|m| (0..1 << 24).contains(m))
-                .map(move |m| ((m as u32) << 8) | i)
+                .map(|k| (k + (1 << 22) - 1).div_euclid(2))
+                .filter(|m| (0..1 << 22).contains(m))
+                .map(move |m| ((m as u32) << 10) | i)
         });
-        let cases = (0..256u32)
-            .flat_map(|i| edges.iter().map(move |&m| (m << 8) | i))
+        let cases = (0..1024u32)
+            .flat_map(|i| edges.iter().map(move |&m| (m << 10) | i))
             .chain(around_edge)
             .chain((0..1_000_000).map(|_| rng.next_u32()));
         for bits in cases {
             let (x, inside) = fast(bits);
             let want = defining(bits);
             assert_eq!(x.to_bits(), want.to_bits(), "bits {bits:#010x}");
-            let i = (bits & 0xff) as usize;
+            let i = (bits & 0x3ff) as usize;
             assert_eq!(inside, want.abs() < edge[i + 1], "bits {bits:#010x}");
         }
     }

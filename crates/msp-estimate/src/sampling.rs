@@ -2,19 +2,21 @@
 //! `Sigma = L L^T`: by Hamiltonian Monte Carlo, as the paper does, or exactly.
 //!
 //! Both work in whitened coordinates, `z = mu + L u`. [`SamplerKind::Exact`] (the default)
-//! draws `u ~ N(0, I)` directly (the Cholesky method). [`SamplerKind::Hmc`] runs one HMC chain on the
-//! standard normal target ([`crate::target::StandardGaussian`], whose gradient is just `-u`):
-//! started at `u = 0` (the prior mean), `burn_in` transitions discarded, then every `thin`-th
-//! state kept. With the default settings (`step_size = 0.5`, 3 leapfrog steps, jitter 20 %)
-//! each transition turns phase space by about `pi / 2 +- 0.3`, so successive particles are
-//! nearly uncorrelated (the tests measure the chain's autocorrelation ESS and its moments).
+//! draws `u ~ N(0, I)` directly (the Cholesky method). [`SamplerKind::Hmc`] runs
+//! [`crate::chains::CHAINS`] HMC chains side by side on the standard normal target
+//! ([`crate::target::StandardGaussian`], whose gradient is just `-u`; [`crate::chains`]):
+//! each started at `u = 0` (the prior mean), `burn_in` transitions discarded, then every
+//! `thin`-th state kept, the particles taken from the chains in turn. With the default
+//! settings (`step_size = 0.5`, 3 leapfrog steps, jitter 20 %) each transition turns phase
+//! space by about `pi / 2 +- 0.3`, so successive particles are nearly uncorrelated (the tests
+//! measure the draws' autocorrelation ESS and their moments).
 //!
 //! On this target a leapfrog step is linear, `(x, p) -> M (x, p)` with the same 2 x 2 matrix
-//! `M(e)` on every coordinate, so [`WhitenedChain`] applies the whole trajectory `M(e)^L` at
-//! once: the transition of [`crate::hmc::Hmc::step`] with [`crate::hmc::leapfrog`] in exact
-//! arithmetic (the same random words, momenta, jittered steps and Metropolis test), rounded
-//! differently (tested against the step-by-step trajectory to `1e-14`), and about six times
-//! shorter a dependency chain from one state to the next.
+//! `M(e)` on every coordinate, so the chains apply the whole trajectory `M(e)^L` at once
+//! ([`standard_leapfrog_map`]): the transition of [`crate::hmc::Hmc::step`] with
+//! [`crate::hmc::leapfrog`] in exact arithmetic, rounded differently (tested against the
+//! step-by-step trajectory to `1e-12`), and about six times shorter a dependency chain from
+//! one state to the next. [`WhitenedChain`] is one such chain on its own, for any dimension.
 
 use nalgebra::{SMatrix, SVector};
 use rand::Rng;
@@ -22,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::hmc::HmcConfig;
-use crate::normal::ZigguratNormal;
+use crate::normal::{PAIRS_PER_BLOCK, ZigguratNormal, draw_words};
 
 /// How the particles are drawn.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -33,9 +35,9 @@ pub enum SamplerKind {
     /// cost no chain.
     #[default]
     Exact,
-    /// Hamiltonian Monte Carlo (the paper's "hybrid Monte Carlo sampling" of (5)): a chain
-    /// whose draws are correlated (relative ESS about 0.8) and cost about 1.8 times the
-    /// exact ones.
+    /// Hamiltonian Monte Carlo (the paper's "hybrid Monte Carlo sampling" of (5)): chains
+    /// whose draws are correlated (relative ESS 0.85-0.95 with four chains side by side) and
+    /// cost about 1.5 times the exact ones.
     Hmc,
 }
 
@@ -100,17 +102,42 @@ pub fn affine_lower<const K: usize>(
     z
 }
 
-/// Exact draws `z = mu + L u`, `u ~ N(0, I)` ([`ZigguratNormal`]), into `out`.
+/// Exact draws `z = mu + L u`, `u ~ N(0, I)` ([`ZigguratNormal`]), into `out`. The words are
+/// taken a block of particles at a time: the `K / 2` words of each particle (the pairs of its
+/// `u`) of a block by one `fill_bytes` (64 particles per block for the estimator's `K = 6`:
+/// `3 x` [`PAIRS_PER_BLOCK`] words), then what the block's rare slow paths take; for an odd
+/// `K`, a `u32` per particle for its last value.
 pub fn draw_exact<const K: usize, R: Rng + ?Sized>(
     mean: &SVector<f64, K>,
     lower: &SMatrix<f64, K, K>,
     rng: &mut R,
     out: &mut [SVector<f64, K>],
 ) {
-    for z in out.iter_mut() {
-        let mut u = SVector::<f64, K>::zeros();
-        ZigguratNormal.fill(rng, u.as_mut_slice());
-        *z = affine_lower(mean, lower, &u);
+    let t = crate::normal::tables();
+    let per = K / 2;
+    let mut buffer = [[0u8; 8]; 3 * PAIRS_PER_BLOCK];
+    let per_block = (buffer.len() / per.max(1)).max(1);
+    for block in out.chunks_mut(per_block) {
+        let words = draw_words(
+            rng,
+            &mut buffer,
+            (per * block.len()).min(3 * PAIRS_PER_BLOCK),
+        );
+        for (k, z) in block.iter_mut().enumerate() {
+            let mut u = SVector::<f64, K>::zeros();
+            for pair in 0..per {
+                // (A particle of more than 384 coordinates takes its last words one by one.)
+                let word = match words.get(k * per + pair) {
+                    Some(w) => u64::from_le_bytes(*w),
+                    None => rng.next_u64(),
+                };
+                (u[2 * pair], u[2 * pair + 1]) = ZigguratNormal::pair(t, word, rng);
+            }
+            if K % 2 == 1 {
+                u[K - 1] = rand_distr::Distribution::sample(&ZigguratNormal, rng);
+            }
+            *z = affine_lower(mean, lower, &u);
+        }
     }
 }
 
@@ -303,31 +330,42 @@ impl<const K: usize> WhitenedChain<K> {
     }
 }
 
-/// HMC draws: one chain on `N(0, I)` in whitened coordinates from `u = 0` ([`WhitenedChain`]),
-/// `burn_in` transitions discarded, every `thin`-th state mapped to `z = mu + L u`. Returns the
-/// acceptance rate over the kept transitions (`None` when `out` is empty).
-pub fn draw_hmc<const K: usize, R: Rng + ?Sized>(
-    mean: &SVector<f64, K>,
-    lower: &SMatrix<f64, K, K>,
+/// HMC draws: [`crate::chains::CHAINS`] chains side by side on `N(0, I)` in whitened
+/// coordinates, each from `u = 0` with `burn_in` transitions discarded and every `thin`-th
+/// state kept, particle `CHAINS r + c` chain `c`'s `r`-th ([`crate::chains`]), each mapped to
+/// `z = mu + L u`. Returns the acceptance rate over the kept transitions (`None` when `out` is
+/// empty).
+pub fn draw_hmc<R: Rng + ?Sized>(
+    mean: &SVector<f64, 6>,
+    lower: &SMatrix<f64, 6, 6>,
     config: &SamplerConfig,
     rng: &mut R,
-    out: &mut [SVector<f64, K>],
+    out: &mut [SVector<f64, 6>],
 ) -> Option<f64> {
-    let mut chain = WhitenedChain::<K>::at_origin(config.hmc);
-    chain.run(rng, config.burn_in, config.thin, out.len(), |i, u| {
-        out[i] = affine_lower(mean, lower, u);
-    });
-    chain.acceptance_rate()
+    let simd = crate::soa::Dispatch::detect();
+    let n = out.len();
+    crate::chains::run(
+        simd,
+        &config.hmc,
+        rng,
+        config.burn_in,
+        config.thin,
+        n,
+        |i, u| {
+            out[i] = affine_lower(mean, lower, &SVector::from(*u));
+        },
+    )
+    .rate()
 }
 
 /// Draws `out.len()` particles with the configured sampler; returns the HMC acceptance rate
 /// (`None` for exact draws).
-pub fn draw<const K: usize, R: Rng + ?Sized>(
-    mean: &SVector<f64, K>,
-    lower: &SMatrix<f64, K, K>,
+pub fn draw<R: Rng + ?Sized>(
+    mean: &SVector<f64, 6>,
+    lower: &SMatrix<f64, 6, 6>,
     config: &SamplerConfig,
     rng: &mut R,
-    out: &mut [SVector<f64, K>],
+    out: &mut [SVector<f64, 6>],
 ) -> Option<f64> {
     match config.kind {
         SamplerKind::Exact => {
@@ -356,15 +394,22 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
             None
         }
         SamplerKind::Hmc => {
-            let mut chain = WhitenedChain::<6>::at_origin(config.hmc);
             let n = u.len();
             let mut cols = u.columns_mut();
-            chain.run(rng, config.burn_in, config.thin, n, |k, x| {
-                for (col, &v) in cols.iter_mut().zip(x.iter()) {
-                    col[k] = v;
-                }
-            });
-            chain.acceptance_rate()
+            crate::chains::run(
+                simd,
+                &config.hmc,
+                rng,
+                config.burn_in,
+                config.thin,
+                n,
+                |k, x| {
+                    for (col, &v) in cols.iter_mut().zip(x) {
+                        col[k] = v;
+                    }
+                },
+            )
+            .rate()
         }
     };
     crate::soa::map_lower(simd, mean, lower, u, z);
@@ -431,11 +476,13 @@ mod tests {
 
     #[test]
     fn both_samplers_reproduce_the_prior_moments() {
-        // On ChaCha8 and on xoshiro256++ (the strategy's generator), each with two seeds.
+        // On ChaCha8, xoshiro256++ and four xoshiro256++ streams (the strategy's generator),
+        // each with two seeds.
         type Quality = fn(SamplerKind, u64, usize) -> (f64, f64, f64);
-        let runs: [(&str, Quality); 2] = [
+        let runs: [(&str, Quality); 3] = [
             ("chacha8", quality::<ChaCha8Rng>),
             ("xoshiro256++", quality::<rand::rngs::Xoshiro256PlusPlus>),
+            ("xoshiro256++ x4", quality::<crate::Xoshiro256PlusPlusX4>),
         ];
         for ((generator, quality), seed, kind) in runs
             .into_iter()

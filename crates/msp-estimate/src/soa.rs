@@ -16,7 +16,7 @@ use rand::Rng;
 
 use pulp::{Simd, WithSimd};
 
-use crate::normal::ZigguratNormal;
+use crate::normal::{PAIRS_PER_BLOCK, ZigguratNormal, draw_words};
 use crate::refit::LANES;
 
 /// The instruction set the loops over particles run with: the best the CPU offers (AVX2 on
@@ -102,24 +102,25 @@ impl Particles {
 }
 
 /// `u ~ N(0, I)` for every particle into `u` (coordinate-major, as [`Particles`]), drawing
-/// from `rng` in exactly the order of [`ZigguratNormal::fill`] on one particle's six values
-/// after another: three 64-bit words per particle, plus what the rare slow paths take.
+/// from `rng` in exactly the order of [`crate::sampling::draw_exact`]: per block of
+/// [`PAIRS_PER_BLOCK`] particles their three words each by one `fill_bytes`, then what the
+/// block's rare slow paths take.
 pub(crate) fn fill_normals<R: Rng + ?Sized>(rng: &mut R, u: &mut Particles) {
     let n = u.len();
     let [u0, u1, u2, u3, u4, u5] = u.columns_mut();
-    let (u0, u1, u2, u3, u4, u5) = (
-        &mut u0[..n],
-        &mut u1[..n],
-        &mut u2[..n],
-        &mut u3[..n],
-        &mut u4[..n],
-        &mut u5[..n],
-    );
     let t = crate::normal::tables();
-    for k in 0..n {
-        (u0[k], u1[k]) = ZigguratNormal::pair(t, rng);
-        (u2[k], u3[k]) = ZigguratNormal::pair(t, rng);
-        (u4[k], u5[k]) = ZigguratNormal::pair(t, rng);
+    let mut buffer = [[0u8; 8]; 3 * PAIRS_PER_BLOCK];
+    let mut start = 0;
+    while start < n {
+        let len = PAIRS_PER_BLOCK.min(n - start);
+        let words = draw_words(rng, &mut buffer, 3 * len);
+        let (words, _) = words.as_chunks::<3>();
+        for (k, w) in (start..start + len).zip(words) {
+            (u0[k], u1[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[0]), rng);
+            (u2[k], u3[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[1]), rng);
+            (u4[k], u5[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[2]), rng);
+        }
+        start += len;
     }
 }
 

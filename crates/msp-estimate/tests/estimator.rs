@@ -359,10 +359,14 @@ fn the_image_covariance_weights_the_camera_as_the_closed_form_posterior() {
         want[1] * 1e3,
         e.effective_sample_size
     );
+    // Within four Monte Carlo standard errors of the weighted mean: the exact posterior's
+    // standard deviation of B on that axis over the square root of the ESS (0.21 mm along
+    // the hole, where the posterior is 2.3 mm wide, and 0.03 mm across it).
     for k in 0..2 {
+        let se = (x.belief.covariance()[(2 + k, 2 + k)] / e.effective_sample_size).sqrt();
         assert!(
-            (got[k] - want[k]).abs() < 0.15e-3,
-            "axis {k}: {got} against {want}"
+            (got[k] - want[k]).abs() < 4.0 * se,
+            "axis {k}: {got} against {want} (standard error {se})"
         );
     }
     // The covariances agree too: the particles' spread of B across the hole is the exact one's.

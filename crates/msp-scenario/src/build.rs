@@ -6,9 +6,9 @@
 //! `X_c` to the UR3's own servo ([`build_ur3`]). None of them sees the plant's `M(q)`; they
 //! get the arm's kinematics (the [`msp_types::Robot`] trait) and sensor frames.
 
+use msp_estimate::Xoshiro256PlusPlusX4;
 use nalgebra::{Vector2, Vector6};
 use rand::SeedableRng;
-use rand::rngs::Xoshiro256PlusPlus;
 
 use msp_control::{
     ApproachConfig, CartesianController, Compliance, ControlError, CorrectionPlacement,
@@ -270,7 +270,7 @@ pub fn msp_config(spec: &RunSpec) -> MspConfig {
 /// `N` joints (the planar arm's by default).
 pub enum AnyController<R = Arm4, const N: usize = 4> {
     /// The MSP strategy (with the impedance model or without).
-    Msp(Box<MspController<R, Xoshiro256PlusPlus, N>>),
+    Msp(Box<MspController<R, Xoshiro256PlusPlusX4, N>>),
     /// Variable impedance towards a fixed target, no perception.
     Plain(Box<CartesianController<R, N, 2>>),
     /// Spiral search.
@@ -551,9 +551,10 @@ fn controller<P: PlantRobot<N>, R: Robot<N, 2> + Clone, const N: usize>(
                 .map_err(|e| fail("controller", &e))?
                 .with_approach(guarded);
             // The world draws its sensor noise from ChaCha8 on the run's seed; the particles
-            // from xoshiro256++ on it (seeded through SplitMix64): another generator, so the
-            // two never read the same numbers, and four times cheaper per random word.
-            let rng = Xoshiro256PlusPlus::seed_from_u64(spec.seed);
+            // from four xoshiro256++ streams on it (seeded through SplitMix64): another
+            // generator, so the two never read the same numbers, and a block of its words
+            // costs a vector step per four.
+            let rng = Xoshiro256PlusPlusX4::seed_from_u64(spec.seed);
             let msp = MspController::new(inner, msp_config(spec), task, initial, rng)
                 .map_err(|e| fail("msp", &e))?;
             AnyController::Msp(Box::new(msp))

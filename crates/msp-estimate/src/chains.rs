@@ -1,0 +1,522 @@
+//! The HMC sampler's chains side by side: [`CHAINS`] independent HMC chains on the whitened
+//! target `N(0, I_6)`, one per vector lane, so that a transition of every chain costs one pass
+//! of vector instructions and the chains' dependencies overlap.
+//!
+//! Each chain is [`crate::sampling::WhitenedChain`]'s transition (the leapfrog trajectory
+//! applied as one linear map, [`crate::sampling::standard_leapfrog_map`]), started at the
+//! prior mean `u = 0`; each runs `burn_in` transitions, then keeps every `thin`-th state.
+//! Particle `CHAINS r + c` is chain `c`'s `r`-th kept state (so the particles alternate
+//! between chains, and a cut at any `N` takes the chains evenly).
+//!
+//! The random numbers come a block of [`STEPS_PER_BLOCK`] transitions at a time: the block's
+//! words by one `fill_bytes`, per transition and chain (chain by chain within a transition)
+//! three words of ziggurat momenta and one word whose low half jitters the step and whose
+//! high half is the Metropolis uniform `u`; the momenta's rare slow paths take further words
+//! as they arise. Everything that does not depend on the chains' states (the momenta's
+//! `|p|^2`, the trajectory's coefficients and `ln u`) is computed for the whole block first;
+//! the chains then advance through it, accepting where `ln u < H_0 - H_1`. `ln u` is the
+//! crate's own logarithm (`ln_lanes`, fdlibm's method, within 1 ulp), so every instruction
+//! set gives the same chains bit for bit (tested in `estimator.rs`).
+
+use pulp::{Simd, WithSimd};
+use rand::Rng;
+
+use crate::hmc::HmcConfig;
+use crate::normal::{ZigguratNormal, draw_words};
+use crate::soa::Dispatch;
+
+/// Chains side by side (the vector lanes of AVX2).
+pub const CHAINS: usize = 4;
+/// Transitions of every chain per block of random numbers.
+pub const STEPS_PER_BLOCK: usize = 16;
+/// Random words per transition of one chain: three of momenta, one for the jitter and `u`.
+const WORDS_PER_STEP: usize = 4;
+
+/// One value per chain.
+type Lanes = [f64; CHAINS];
+
+/// What one transition of every chain needs that the states do not change.
+#[derive(Debug, Clone, Copy, Default)]
+struct Ahead {
+    /// The momenta, coordinate by coordinate.
+    p: [Lanes; 6],
+    /// `|p|^2`.
+    p_squared: Lanes,
+    /// The trajectory `x_1 = a x + b p`.
+    a: Lanes,
+    b: Lanes,
+    /// `H_1 = (form_x |x|^2 + form_p |p|^2) / 2 + form_xp x.p` with `form_x = a^2 + c^2`,
+    /// `form_p = b^2 + d^2`, `form_xp = a b + c d`.
+    form_x: Lanes,
+    form_p: Lanes,
+    form_xp: Lanes,
+    /// `ln u` of the Metropolis test.
+    ln_u: Lanes,
+    /// The jittered step's uniform in `(0, 1)`, and `u` split as `m 2^k` with `m` in
+    /// `[1, 2)` (scratch of the scalar pass).
+    unit: Lanes,
+    mantissa: Lanes,
+    exponent: Lanes,
+}
+
+/// The chains' state after a run: the acceptance counts over the kept transitions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Acceptance {
+    pub proposed: u64,
+    pub accepted: u64,
+}
+
+impl Acceptance {
+    /// The acceptance rate, `None` when nothing was proposed.
+    pub(crate) fn rate(&self) -> Option<f64> {
+        (self.proposed > 0).then(|| self.accepted as f64 / self.proposed as f64)
+    }
+}
+
+/// Runs the [`CHAINS`] chains (see the [module](self) docs) until `kept` particles are kept,
+/// handing each kept state of every chain to `keep(index, state)` in particle order
+/// (`index < kept`; the chains' states past `kept` in the last transition are dropped).
+pub(crate) fn run<R: Rng + ?Sized, F: FnMut(usize, &[f64; 6])>(
+    simd: Dispatch,
+    config: &HmcConfig,
+    rng: &mut R,
+    burn_in: usize,
+    thin: usize,
+    kept: usize,
+    keep: F,
+) -> Acceptance {
+    simd.run(Run {
+        config,
+        rng,
+        burn_in,
+        thin: thin.max(1),
+        kept,
+        keep,
+    })
+}
+
+struct Run<'a, R: ?Sized, F> {
+    config: &'a HmcConfig,
+    rng: &'a mut R,
+    burn_in: usize,
+    thin: usize,
+    kept: usize,
+    keep: F,
+}
+
+impl<R: Rng + ?Sized, F: FnMut(usize, &[f64; 6])> WithSimd for Run<'_, R, F> {
+    type Output = Acceptance;
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, s: S) -> Acceptance {
+        if S::F64_LANES > CHAINS || !CHAINS.is_multiple_of(S::F64_LANES) {
+            // Wider vectors than the chains (not dispatched to today).
+            return run_in(pulp::Scalar::new(), self);
+        }
+        run_in(s, self)
+    }
+}
+
+/// `CHAINS` values as `CHAINS / S::F64_LANES` vectors.
+#[inline(always)]
+fn load<S: Simd>(v: &Lanes) -> &[S::f64s] {
+    S::as_simd_f64s(v).0
+}
+
+#[inline(always)]
+fn load_mut<S: Simd>(v: &mut Lanes) -> &mut [S::f64s] {
+    S::as_mut_simd_f64s(v).0
+}
+
+#[inline(always)]
+fn run_in<S: Simd, R: Rng + ?Sized, F: FnMut(usize, &[f64; 6])>(
+    s: S,
+    op: Run<'_, R, F>,
+) -> Acceptance {
+    let Run {
+        config,
+        rng,
+        burn_in,
+        thin,
+        kept,
+        mut keep,
+    } = op;
+    let t = crate::normal::tables();
+    let transitions = burn_in + kept.div_ceil(CHAINS) * thin;
+    let mut words = [[0u8; 8]; WORDS_PER_STEP * CHAINS * STEPS_PER_BLOCK];
+    let mut block = [Ahead::default(); STEPS_PER_BLOCK];
+    // The chains' states, at the origin.
+    let mut x = [[0.0; CHAINS]; 6];
+    let mut norm_squared = [0.0; CHAINS];
+    let mut accepted = [0.0; CHAINS];
+    let mut done = 0;
+    let mut proposed = 0u64;
+    while done < transitions {
+        let len = STEPS_PER_BLOCK.min(transitions - done);
+        let drawn = draw_words(rng, &mut words, WORDS_PER_STEP * CHAINS * len);
+        let (drawn, _) = drawn.as_chunks::<WORDS_PER_STEP>();
+        // The scalar part: the momenta (their slow paths draw on), the step's uniform and u.
+        for (step, ahead) in block[..len].iter_mut().enumerate() {
+            for c in 0..CHAINS {
+                let w = &drawn[step * CHAINS + c];
+                for (pair, word) in w[..3].iter().enumerate() {
+                    (ahead.p[2 * pair][c], ahead.p[2 * pair + 1][c]) =
+                        ZigguratNormal::pair(t, u64::from_le_bytes(*word), rng);
+                }
+                let bits = u64::from_le_bytes(w[3]);
+                ahead.unit[c] = (f64::from(bits as u32) + 0.5) * (1.0 / 4_294_967_296.0);
+                (ahead.mantissa[c], ahead.exponent[c]) = split_uniform((bits >> 32) as u32);
+            }
+        }
+        // The vector part of what does not depend on the states.
+        for ahead in &mut block[..len] {
+            coefficients(s, config, ahead);
+        }
+        // The chains through the block.
+        for ahead in &block[..len] {
+            advance(s, ahead, &mut x, &mut norm_squared, &mut accepted);
+            done += 1;
+            if done > burn_in {
+                proposed += CHAINS as u64;
+            }
+            if done == burn_in {
+                accepted = [0.0; CHAINS];
+            } else if done > burn_in && (done - burn_in).is_multiple_of(thin) {
+                let first = ((done - burn_in) / thin - 1) * CHAINS;
+                for (c, index) in (first..kept.min(first + CHAINS)).enumerate() {
+                    keep(index, &x.map(|xj| xj[c]));
+                }
+            }
+        }
+    }
+    Acceptance {
+        proposed,
+        accepted: accepted.iter().sum::<f64>() as u64,
+    }
+}
+
+/// The Metropolis uniform `u = (b + 1/2) 2^-32` of the 32 bits `b` as `m 2^k`, `m` in
+/// `[1, 2)`, exactly: `u = n 2^-33` with the odd `n = 2 b + 1` (the vector pass halves the
+/// `m` above `sqrt(2)`, without a branch).
+#[inline(always)]
+fn split_uniform(b: u32) -> (f64, f64) {
+    let n = 2 * u64::from(b) + 1;
+    // n = m 2^e with m in [1, 2): e the position of n's top bit.
+    let e = 63 - n.leading_zeros();
+    let m = n as f64 * f64::from_bits(u64::from(1023 - e) << 52);
+    (m, f64::from(e) - 33.0)
+}
+
+/// The block's `|p|^2`, trajectory coefficients and `ln u`, lane by lane.
+#[inline(always)]
+fn coefficients<S: Simd>(s: S, config: &HmcConfig, ahead: &mut Ahead) {
+    let g = CHAINS / S::F64_LANES;
+    let half = s.splat_f64s(0.5);
+    let one = s.splat_f64s(1.0);
+    let jitter = s.splat_f64s(config.step_jitter());
+    let size = s.splat_f64s(config.step_size());
+    for v in 0..g {
+        let mut p2 = s.splat_f64s(0.0);
+        for pj in &ahead.p {
+            let p = load::<S>(pj)[v];
+            p2 = s.add_f64s(p2, s.mul_f64s(p, p));
+        }
+        load_mut::<S>(&mut ahead.p_squared)[v] = p2;
+        // e = size (1 + jitter (2 unit - 1)), then standard_leapfrog_map(e, steps).
+        let unit = load::<S>(&ahead.unit)[v];
+        let j = s.mul_f64s(jitter, s.sub_f64s(s.add_f64s(unit, unit), one));
+        let e = s.mul_f64s(size, s.add_f64s(one, j));
+        let e2 = s.mul_f64s(e, e);
+        let alpha = s.sub_f64s(one, s.mul_f64s(half, e2));
+        let gamma = s.neg_f64s(s.sub_f64s(e, s.mul_f64s(s.mul_f64s(s.splat_f64s(0.25), e2), e)));
+        let [a, b, c, d] = if config.steps() == 0 {
+            let zero = s.splat_f64s(0.0);
+            [one, zero, zero, one]
+        } else {
+            let (mut before, mut last) = (s.splat_f64s(0.0), one);
+            for _ in 1..config.steps() {
+                let next = s.sub_f64s(s.mul_f64s(s.add_f64s(alpha, alpha), last), before);
+                (before, last) = (last, next);
+            }
+            let diagonal = s.sub_f64s(s.mul_f64s(last, alpha), before);
+            [
+                diagonal,
+                s.mul_f64s(last, e),
+                s.mul_f64s(last, gamma),
+                diagonal,
+            ]
+        };
+        load_mut::<S>(&mut ahead.a)[v] = a;
+        load_mut::<S>(&mut ahead.b)[v] = b;
+        load_mut::<S>(&mut ahead.form_x)[v] = s.add_f64s(s.mul_f64s(a, a), s.mul_f64s(c, c));
+        load_mut::<S>(&mut ahead.form_p)[v] = s.add_f64s(s.mul_f64s(b, b), s.mul_f64s(d, d));
+        load_mut::<S>(&mut ahead.form_xp)[v] = s.add_f64s(s.mul_f64s(a, b), s.mul_f64s(c, d));
+        // u = m 2^k with m in [sqrt(1/2), sqrt(2)).
+        let m = load::<S>(&ahead.mantissa)[v];
+        let k = load::<S>(&ahead.exponent)[v];
+        let high = s.greater_than_f64s(m, s.splat_f64s(core::f64::consts::SQRT_2));
+        let m = s.select_f64s(high, s.mul_f64s(half, m), m);
+        let k = s.select_f64s(high, s.add_f64s(k, one), k);
+        load_mut::<S>(&mut ahead.ln_u)[v] = ln_lanes(s, m, k);
+    }
+}
+
+/// `ln(m 2^k)` for `m` in `[sqrt(1/2), sqrt(2))` and an integer `k` (`|k| < 2^20`), lane by
+/// lane, the same operations on every instruction set: fdlibm's `__ieee754_log` after its
+/// argument reduction (`f = m - 1`, `s = f / (2 + f)`, the rational fit of
+/// `ln(1 + f) = 2 atanh(s)` in `s^2`, `ln 2` in two parts). Within 1 ulp of the correctly
+/// rounded value (tested against std).
+#[inline(always)]
+pub(crate) fn ln_lanes<S: Simd>(s: S, m: S::f64s, k: S::f64s) -> S::f64s {
+    const LN2_HI: f64 = 0.693_147_180_369_123_8;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    const LG: [f64; 7] = [
+        0.666_666_666_666_673_5,
+        0.399_999_999_994_094_2,
+        0.285_714_287_436_623_9,
+        0.222_221_984_321_497_84,
+        0.181_835_721_616_180_5,
+        0.153_138_376_992_093_73,
+        0.147_981_986_051_165_86,
+    ];
+    let c = |x: f64| s.splat_f64s(x);
+    let f = s.sub_f64s(m, c(1.0));
+    let t = s.div_f64s(f, s.add_f64s(c(2.0), f));
+    let z = s.mul_f64s(t, t);
+    let w = s.mul_f64s(z, z);
+    let t1 = s.mul_f64s(
+        w,
+        s.add_f64s(
+            c(LG[1]),
+            s.mul_f64s(w, s.add_f64s(c(LG[3]), s.mul_f64s(w, c(LG[5])))),
+        ),
+    );
+    let t2 = s.mul_f64s(
+        z,
+        s.add_f64s(
+            c(LG[0]),
+            s.mul_f64s(
+                w,
+                s.add_f64s(
+                    c(LG[2]),
+                    s.mul_f64s(w, s.add_f64s(c(LG[4]), s.mul_f64s(w, c(LG[6])))),
+                ),
+            ),
+        ),
+    );
+    let r = s.add_f64s(t2, t1);
+    let hfsq = s.mul_f64s(s.mul_f64s(c(0.5), f), f);
+    // k ln2_hi - ((hfsq - (s (hfsq + R) + k ln2_lo)) - f)
+    let inner = s.add_f64s(s.mul_f64s(t, s.add_f64s(hfsq, r)), s.mul_f64s(k, c(LN2_LO)));
+    s.sub_f64s(
+        s.mul_f64s(k, c(LN2_HI)),
+        s.sub_f64s(s.sub_f64s(hfsq, inner), f),
+    )
+}
+
+/// One transition of every chain: `H_0 = (|x|^2 + |p|^2) / 2`, `H_1` by the quadratic form,
+/// accept where `ln u < H_0 - H_1` and `H_1` is finite (so never on NaN).
+#[inline(always)]
+fn advance<S: Simd>(
+    s: S,
+    r: &Ahead,
+    x: &mut [Lanes; 6],
+    norm_squared: &mut Lanes,
+    accepted: &mut Lanes,
+) {
+    let g = CHAINS / S::F64_LANES;
+    let half = s.splat_f64s(0.5);
+    for v in 0..g {
+        let n2 = load::<S>(norm_squared)[v];
+        let p2 = load::<S>(&r.p_squared)[v];
+        let a = load::<S>(&r.a)[v];
+        let b = load::<S>(&r.b)[v];
+        let mut xp = s.splat_f64s(0.0);
+        let mut x1 = [s.splat_f64s(0.0); 6];
+        let mut n2_new = s.splat_f64s(0.0);
+        for j in 0..6 {
+            let xj = load::<S>(&x[j])[v];
+            let pj = load::<S>(&r.p[j])[v];
+            xp = s.add_f64s(xp, s.mul_f64s(xj, pj));
+            x1[j] = s.add_f64s(s.mul_f64s(xj, a), s.mul_f64s(pj, b));
+            n2_new = s.add_f64s(n2_new, s.mul_f64s(x1[j], x1[j]));
+        }
+        let h0 = s.add_f64s(s.mul_f64s(half, n2), s.mul_f64s(half, p2));
+        let h1 = s.add_f64s(
+            s.mul_f64s(
+                half,
+                s.add_f64s(
+                    s.mul_f64s(load::<S>(&r.form_x)[v], n2),
+                    s.mul_f64s(load::<S>(&r.form_p)[v], p2),
+                ),
+            ),
+            s.mul_f64s(load::<S>(&r.form_xp)[v], xp),
+        );
+        let accept = s.and_m64s(
+            s.less_than_f64s(load::<S>(&r.ln_u)[v], s.sub_f64s(h0, h1)),
+            s.less_than_or_equal_f64s(h1, s.splat_f64s(f64::MAX)),
+        );
+        for j in 0..6 {
+            let xj = &mut load_mut::<S>(&mut x[j])[v];
+            *xj = s.select_f64s(accept, x1[j], *xj);
+        }
+        let n2_slot = &mut load_mut::<S>(norm_squared)[v];
+        *n2_slot = s.select_f64s(accept, n2_new, *n2_slot);
+        let count = &mut load_mut::<S>(accepted)[v];
+        *count = s.add_f64s(
+            *count,
+            s.select_f64s(accept, s.splat_f64s(1.0), s.splat_f64s(0.0)),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hmc::leapfrog;
+    use crate::target::StandardGaussian;
+    use nalgebra::SVector;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn ln(m: f64, k: f64, simd: Dispatch) -> f64 {
+        struct Op(f64, f64);
+        impl WithSimd for Op {
+            type Output = f64;
+            #[inline(always)]
+            fn with_simd<S: Simd>(self, s: S) -> f64 {
+                let mut out = [0.0; CHAINS];
+                let (m, k) = ([self.0; CHAINS], [self.1; CHAINS]);
+                for ((o, &m), &k) in S::as_mut_simd_f64s(&mut out)
+                    .0
+                    .iter_mut()
+                    .zip(S::as_simd_f64s(&m).0)
+                    .zip(S::as_simd_f64s(&k).0)
+                {
+                    *o = ln_lanes(s, m, k);
+                }
+                out[0]
+            }
+        }
+        simd.run(Op(m, k))
+    }
+
+    #[test]
+    fn the_logarithm_is_within_an_ulp_on_every_path() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let edges = [
+            0u32,
+            1,
+            2,
+            0x6a09_e667,
+            0x6a09_e668,
+            0x8000_0000,
+            u32::MAX - 1,
+            u32::MAX,
+        ];
+        let cases = edges
+            .into_iter()
+            .chain((0..200_000).map(|_| rng.next_u32()));
+        for b in cases {
+            let (m, k) = split_uniform(b);
+            let u = (f64::from(b) + 0.5) * (1.0 / 4_294_967_296.0);
+            // The split is exact; the logarithm takes m in [sqrt(1/2), sqrt(2)).
+            assert_eq!(m * 2f64.powi(k as i32), u, "{b}");
+            assert!((1.0..2.0).contains(&m));
+            let (m, k) = if m > core::f64::consts::SQRT_2 {
+                (0.5 * m, k + 1.0)
+            } else {
+                (m, k)
+            };
+            let got = ln(m, k, Dispatch::detect());
+            assert_eq!(got.to_bits(), ln(m, k, Dispatch::scalar()).to_bits());
+            let want = u.ln();
+            let ulp = (want.abs() * f64::EPSILON).max(f64::MIN_POSITIVE);
+            assert!((got - want).abs() <= ulp, "{b}: {got} against {want}");
+        }
+    }
+
+    /// The chains against a second implementation: each chain's transitions step by step by
+    /// the leapfrog of [`crate::hmc`], its Metropolis test with std's logarithm, fed the same
+    /// words in the stated order. Every decision agrees and the states agree to rounding.
+    #[test]
+    fn the_chains_are_hmc_chains_step_by_step() {
+        let config = HmcConfig::default();
+        for (burn_in, thin, kept) in [(4usize, 1usize, 333usize), (0, 2, 5), (21, 3, 64)] {
+            for simd in [Dispatch::detect(), Dispatch::scalar()] {
+                let mut rng = ChaCha8Rng::seed_from_u64(31);
+                let mut got = vec![[0.0; 6]; kept];
+                let acceptance = run(simd, &config, &mut rng, burn_in, thin, kept, |i, x| {
+                    got[i] = *x
+                });
+                // The reference.
+                let mut rng_ref = ChaCha8Rng::seed_from_u64(31);
+                let t = crate::normal::tables();
+                let transitions = burn_in + kept.div_ceil(CHAINS) * thin;
+                let mut x = [SVector::<f64, 6>::zeros(); CHAINS];
+                let (mut proposed, mut accepted) = (0u64, 0u64);
+                let mut want = Vec::new();
+                let mut done = 0;
+                while done < transitions {
+                    let len = STEPS_PER_BLOCK.min(transitions - done);
+                    let mut bytes = vec![0u8; 8 * WORDS_PER_STEP * CHAINS * len];
+                    rng_ref.fill_bytes(&mut bytes);
+                    let words: Vec<u64> = bytes
+                        .chunks_exact(8)
+                        .map(|w| u64::from_le_bytes(w.try_into().unwrap()))
+                        .collect();
+                    let mut steps = Vec::new();
+                    for w in words.chunks_exact(WORDS_PER_STEP) {
+                        let mut p = SVector::<f64, 6>::zeros();
+                        for pair in 0..3 {
+                            (p[2 * pair], p[2 * pair + 1]) =
+                                ZigguratNormal::pair(t, w[pair], &mut rng_ref);
+                        }
+                        steps.push((p, w[3]));
+                    }
+                    for step in steps.chunks_exact(CHAINS) {
+                        done += 1;
+                        for (xc, &(p0, bits)) in x.iter_mut().zip(step) {
+                            let unit = (f64::from(bits as u32) + 0.5) / 4_294_967_296.0;
+                            let u = (f64::from((bits >> 32) as u32) + 0.5) / 4_294_967_296.0;
+                            let e = config.step_size()
+                                * (1.0 + config.step_jitter() * (2.0 * unit - 1.0));
+                            let (mut x1, mut p) = (*xc, p0);
+                            let mut grad = -x1;
+                            let h0 = 0.5 * xc.norm_squared() + 0.5 * p0.norm_squared();
+                            let log_pi = leapfrog(
+                                &StandardGaussian::<6>,
+                                &mut x1,
+                                &mut p,
+                                &mut grad,
+                                e,
+                                config.steps(),
+                            );
+                            let h1 = -log_pi + 0.5 * p.norm_squared();
+                            let ratio = h0 - h1;
+                            let yes = u.ln() < ratio;
+                            if done > burn_in {
+                                proposed += 1;
+                                accepted += u64::from(yes);
+                            }
+                            if yes {
+                                *xc = x1;
+                            }
+                        }
+                        if done > burn_in && (done - burn_in) % thin == 0 {
+                            want.extend(x.iter().copied());
+                        }
+                    }
+                }
+                want.truncate(kept);
+                for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                    let diff = g.iter().zip(w.iter()).map(|(a, b)| (a - b).abs());
+                    assert!(diff.fold(0.0, f64::max) < 1e-12, "particle {i}");
+                }
+                assert_eq!(acceptance.proposed, proposed);
+                assert_eq!(acceptance.accepted, accepted);
+                assert_eq!(rng.next_u64(), rng_ref.next_u64());
+            }
+        }
+    }
+}
