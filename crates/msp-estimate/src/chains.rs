@@ -23,6 +23,7 @@ use rand::Rng;
 
 use crate::hmc::HmcConfig;
 use crate::normal::{ZigguratNormal, draw_words};
+use crate::sampling::SamplerConfig;
 use crate::soa::Dispatch;
 
 /// Chains side by side (the vector lanes of AVX2).
@@ -73,23 +74,23 @@ impl Acceptance {
     }
 }
 
-/// Runs the [`CHAINS`] chains (see the [module](self) docs) until `kept` particles are kept,
-/// handing each kept state of every chain to `keep(index, state)` in particle order
-/// (`index < kept`; the chains' states past `kept` in the last transition are dropped).
-pub(crate) fn run<R: Rng + ?Sized, F: FnMut(usize, &[f64; 6])>(
+/// Runs the [`CHAINS`] chains (see the [module](self) docs) with the HMC settings, burn-in
+/// and thinning of `sampler` until `kept` particles are kept, handing the chains' states at
+/// each kept transition to `keep(first, states, count)`: `states[j][c]` is coordinate `j` of
+/// chain `c`, particle `first + c` for `c < count` (`count` is [`CHAINS`] but at the end,
+/// where the chains' states past `kept` are dropped).
+pub(crate) fn run<R: Rng + ?Sized, F: FnMut(usize, &[Lanes; 6], usize)>(
     simd: Dispatch,
-    config: &HmcConfig,
+    sampler: &SamplerConfig,
     rng: &mut R,
-    burn_in: usize,
-    thin: usize,
     kept: usize,
     keep: F,
 ) -> Acceptance {
     simd.run(Run {
-        config,
+        config: &sampler.hmc,
         rng,
-        burn_in,
-        thin: thin.max(1),
+        burn_in: sampler.burn_in,
+        thin: sampler.thin.max(1),
         kept,
         keep,
     })
@@ -104,7 +105,7 @@ struct Run<'a, R: ?Sized, F> {
     keep: F,
 }
 
-impl<R: Rng + ?Sized, F: FnMut(usize, &[f64; 6])> WithSimd for Run<'_, R, F> {
+impl<R: Rng + ?Sized, F: FnMut(usize, &[Lanes; 6], usize)> WithSimd for Run<'_, R, F> {
     type Output = Acceptance;
 
     #[inline(always)]
@@ -129,7 +130,7 @@ fn load_mut<S: Simd>(v: &mut Lanes) -> &mut [S::f64s] {
 }
 
 #[inline(always)]
-fn run_in<S: Simd, R: Rng + ?Sized, F: FnMut(usize, &[f64; 6])>(
+fn run_in<S: Simd, R: Rng + ?Sized, F: FnMut(usize, &[Lanes; 6], usize)>(
     s: S,
     op: Run<'_, R, F>,
 ) -> Acceptance {
@@ -145,12 +146,19 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: FnMut(usize, &[f64; 6])>(
     let transitions = burn_in + kept.div_ceil(CHAINS) * thin;
     let mut words = [[0u8; 8]; WORDS_PER_STEP * CHAINS * STEPS_PER_BLOCK];
     let mut block = [Ahead::default(); STEPS_PER_BLOCK];
-    // The chains' states, at the origin.
-    let mut x = [[0.0; CHAINS]; 6];
-    let mut norm_squared = [0.0; CHAINS];
-    let mut accepted = [0.0; CHAINS];
+    // The chains' states, at the origin, in registers: coordinate j of every chain in the
+    // first `CHAINS / S::F64_LANES` vectors of x[j].
+    let zero = s.splat_f64s(0.0);
+    let mut state = State::<S> {
+        x: [[zero; CHAINS]; 6],
+        norm_squared: [zero; CHAINS],
+        accepted: [zero; CHAINS],
+    };
     let mut done = 0;
     let mut proposed = 0u64;
+    // Transitions to go until the next kept state, and the next particle's index.
+    let mut until_kept = thin;
+    let mut first = 0;
     while done < transitions {
         let len = STEPS_PER_BLOCK.min(transitions - done);
         let drawn = draw_words(rng, &mut words, WORDS_PER_STEP * CHAINS * len);
@@ -174,25 +182,45 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: FnMut(usize, &[f64; 6])>(
         }
         // The chains through the block.
         for ahead in &block[..len] {
-            advance(s, ahead, &mut x, &mut norm_squared, &mut accepted);
+            advance(s, ahead, &mut state);
             done += 1;
-            if done > burn_in {
-                proposed += CHAINS as u64;
-            }
-            if done == burn_in {
-                accepted = [0.0; CHAINS];
-            } else if done > burn_in && (done - burn_in).is_multiple_of(thin) {
-                let first = ((done - burn_in) / thin - 1) * CHAINS;
-                for (c, index) in (first..kept.min(first + CHAINS)).enumerate() {
-                    keep(index, &x.map(|xj| xj[c]));
+            if done <= burn_in {
+                if done == burn_in {
+                    state.accepted = [zero; CHAINS];
                 }
+                continue;
+            }
+            proposed += CHAINS as u64;
+            until_kept -= 1;
+            if until_kept == 0 {
+                until_kept = thin;
+                let x = state.x.map(|xj| lanes(s, &xj));
+                keep(first, &x, CHAINS.min(kept - first));
+                first += CHAINS;
             }
         }
     }
     Acceptance {
         proposed,
-        accepted: accepted.iter().sum::<f64>() as u64,
+        accepted: lanes(s, &state.accepted).iter().sum::<f64>() as u64,
     }
+}
+
+/// The chains' state: coordinate `j` of every chain, `|x|^2` and the acceptance counts, each
+/// in the first `CHAINS / S::F64_LANES` vectors (kept in registers through a block).
+struct State<S: Simd> {
+    x: [[S::f64s; CHAINS]; 6],
+    norm_squared: [S::f64s; CHAINS],
+    accepted: [S::f64s; CHAINS],
+}
+
+/// The `CHAINS` values of the first `CHAINS / S::F64_LANES` vectors of `v`.
+#[inline(always)]
+fn lanes<S: Simd>(_s: S, v: &[S::f64s; CHAINS]) -> Lanes {
+    let mut out = [0.0; CHAINS];
+    let g = CHAINS / S::F64_LANES;
+    load_mut::<S>(&mut out).copy_from_slice(&v[..g]);
+    out
 }
 
 /// The Metropolis uniform `u = (b + 1/2) 2^-32` of the 32 bits `b` as `m 2^k`, `m` in
@@ -317,29 +345,22 @@ pub(crate) fn ln_lanes<S: Simd>(s: S, m: S::f64s, k: S::f64s) -> S::f64s {
 /// One transition of every chain: `H_0 = (|x|^2 + |p|^2) / 2`, `H_1` by the quadratic form,
 /// accept where `ln u < H_0 - H_1` and `H_1` is finite (so never on NaN).
 #[inline(always)]
-fn advance<S: Simd>(
-    s: S,
-    r: &Ahead,
-    x: &mut [Lanes; 6],
-    norm_squared: &mut Lanes,
-    accepted: &mut Lanes,
-) {
+fn advance<S: Simd>(s: S, r: &Ahead, state: &mut State<S>) {
     let g = CHAINS / S::F64_LANES;
     let half = s.splat_f64s(0.5);
     for v in 0..g {
-        let n2 = load::<S>(norm_squared)[v];
+        let n2 = state.norm_squared[v];
         let p2 = load::<S>(&r.p_squared)[v];
         let a = load::<S>(&r.a)[v];
         let b = load::<S>(&r.b)[v];
         let mut xp = s.splat_f64s(0.0);
         let mut x1 = [s.splat_f64s(0.0); 6];
         let mut n2_new = s.splat_f64s(0.0);
-        for j in 0..6 {
-            let xj = load::<S>(&x[j])[v];
-            let pj = load::<S>(&r.p[j])[v];
+        for ((x1j, xj), pj) in x1.iter_mut().zip(&state.x).zip(&r.p) {
+            let (xj, pj) = (xj[v], load::<S>(pj)[v]);
             xp = s.add_f64s(xp, s.mul_f64s(xj, pj));
-            x1[j] = s.add_f64s(s.mul_f64s(xj, a), s.mul_f64s(pj, b));
-            n2_new = s.add_f64s(n2_new, s.mul_f64s(x1[j], x1[j]));
+            *x1j = s.add_f64s(s.mul_f64s(xj, a), s.mul_f64s(pj, b));
+            n2_new = s.add_f64s(n2_new, s.mul_f64s(*x1j, *x1j));
         }
         let h0 = s.add_f64s(s.mul_f64s(half, n2), s.mul_f64s(half, p2));
         let h1 = s.add_f64s(
@@ -356,15 +377,12 @@ fn advance<S: Simd>(
             s.less_than_f64s(load::<S>(&r.ln_u)[v], s.sub_f64s(h0, h1)),
             s.less_than_or_equal_f64s(h1, s.splat_f64s(f64::MAX)),
         );
-        for j in 0..6 {
-            let xj = &mut load_mut::<S>(&mut x[j])[v];
-            *xj = s.select_f64s(accept, x1[j], *xj);
+        for (xj, x1j) in state.x.iter_mut().zip(x1) {
+            xj[v] = s.select_f64s(accept, x1j, xj[v]);
         }
-        let n2_slot = &mut load_mut::<S>(norm_squared)[v];
-        *n2_slot = s.select_f64s(accept, n2_new, *n2_slot);
-        let count = &mut load_mut::<S>(accepted)[v];
-        *count = s.add_f64s(
-            *count,
+        state.norm_squared[v] = s.select_f64s(accept, n2_new, n2);
+        state.accepted[v] = s.add_f64s(
+            state.accepted[v],
             s.select_f64s(accept, s.splat_f64s(1.0), s.splat_f64s(0.0)),
         );
     }
@@ -446,8 +464,16 @@ mod tests {
             for simd in [Dispatch::detect(), Dispatch::scalar()] {
                 let mut rng = ChaCha8Rng::seed_from_u64(31);
                 let mut got = vec![[0.0; 6]; kept];
-                let acceptance = run(simd, &config, &mut rng, burn_in, thin, kept, |i, x| {
-                    got[i] = *x
+                let sampler = SamplerConfig {
+                    hmc: config,
+                    burn_in,
+                    thin,
+                    ..SamplerConfig::default()
+                };
+                let acceptance = run(simd, &sampler, &mut rng, kept, |first, x, count| {
+                    for c in 0..count {
+                        got[first + c] = x.map(|xj| xj[c]);
+                    }
                 });
                 // The reference.
                 let mut rng_ref = ChaCha8Rng::seed_from_u64(31);

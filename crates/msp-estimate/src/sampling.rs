@@ -36,8 +36,8 @@ pub enum SamplerKind {
     #[default]
     Exact,
     /// Hamiltonian Monte Carlo (the paper's "hybrid Monte Carlo sampling" of (5)): chains
-    /// whose draws are correlated (relative ESS 0.85-0.95 with four chains side by side) and
-    /// cost about 1.5 times the exact ones.
+    /// whose draws are correlated (relative ESS 0.85-0.99 with four chains side by side) and
+    /// cost about 1.8 times the exact ones.
     Hmc,
 }
 
@@ -344,17 +344,11 @@ pub fn draw_hmc<R: Rng + ?Sized>(
 ) -> Option<f64> {
     let simd = crate::soa::Dispatch::detect();
     let n = out.len();
-    crate::chains::run(
-        simd,
-        &config.hmc,
-        rng,
-        config.burn_in,
-        config.thin,
-        n,
-        |i, u| {
-            out[i] = affine_lower(mean, lower, &SVector::from(*u));
-        },
-    )
+    crate::chains::run(simd, config, rng, n, |first, x, count| {
+        for (c, z) in out[first..first + count].iter_mut().enumerate() {
+            *z = affine_lower(mean, lower, &SVector::from(x.map(|xj| xj[c])));
+        }
+    })
     .rate()
 }
 
@@ -396,19 +390,11 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
         SamplerKind::Hmc => {
             let n = u.len();
             let mut cols = u.columns_mut();
-            crate::chains::run(
-                simd,
-                &config.hmc,
-                rng,
-                config.burn_in,
-                config.thin,
-                n,
-                |k, x| {
-                    for (col, &v) in cols.iter_mut().zip(x) {
-                        col[k] = v;
-                    }
-                },
-            )
+            crate::chains::run(simd, config, rng, n, |first, x, count| {
+                for (col, xj) in cols.iter_mut().zip(x) {
+                    col[first..first + count].copy_from_slice(&xj[..count]);
+                }
+            })
             .rate()
         }
     };
