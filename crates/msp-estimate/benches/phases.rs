@@ -1,14 +1,14 @@
 //! The phases of one update at N = 1000 on the strategy's generator (four xoshiro256++
 //! streams), timed one at a time (the per-phase breakdown of `docs/performance.md`):
 //! `phase/generator` (the 3000 random words alone, by one `fill_bytes`), `phase/normals` (6000
-//! ziggurat normals, words included), `phase/draw_exact` (normals and the map
-//! `z = mu + L u`), `phase/draw_hmc` (the HMC chains' 1000 draws and the map), `phase/refit`
-//! (normalisation (11) and refit (12)-(15) of the update's own log-weights) and
-//! `phase/update_exact` (the whole update).
-//! `phase/draw_exact`, `phase/draw_hmc` and `phase/refit` time the public per-particle functions
-//! (`sampling::draw_exact`, `sampling::draw_hmc`, `refit::normalise_and_refit`), which the estimator's own loops over
-//! its structure of arrays replaced; the estimator's phases are read from a profile of
-//! `phase/update_exact` (`docs/performance.md`).
+//! ziggurat normals, words included), `phase/normals_x1` (the same from one xoshiro256++
+//! stream), `phase/draw_exact` (normals and the map `z = mu + L u`), `phase/draw_hmc` (the HMC
+//! chains' 1000 draws and the map), `phase/refit` (normalisation (11) and refit (12)-(15) of
+//! the update's own log-weights) and `phase/update_exact` (the whole update).
+//! `phase/draw_exact`, `phase/draw_hmc` and `phase/refit` time the public per-particle
+//! functions (`sampling::draw_exact`, `sampling::draw_hmc`, `refit::normalise_and_refit`),
+//! which the estimator's own loops over its structure of arrays replaced; the estimator's
+//! phases are read from a profile of `phase/update_exact` (`docs/performance.md`).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;

@@ -34,8 +34,10 @@ const V: f64 = 0.001_226_324_646_353_089_3;
 /// Pairs of draws per block of words of [`ZigguratNormal::fill`].
 pub const PAIRS_PER_BLOCK: usize = 64;
 
-/// One layer's fast-path data, together so that a draw touches one cache line.
+/// One layer's fast-path data, together (16 bytes, aligned to 16) so that a draw touches one
+/// cache line.
 #[derive(Debug, Clone, Copy, Default)]
+#[repr(align(16))]
 struct Layer {
     /// `x[i] 2^-22` (exact: a power of two), the layer width per step of the signed integer
     /// uniform of [`ZigguratNormal::fast`], with the layers' edges `x` of [`edges`].
