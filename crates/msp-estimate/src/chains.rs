@@ -257,23 +257,19 @@ fn coefficients<S: Simd>(s: S, config: &HmcConfig, ahead: &mut Ahead) {
         let e2 = s.mul_f64s(e, e);
         let alpha = s.sub_f64s(one, s.mul_f64s(half, e2));
         let gamma = s.neg_f64s(s.sub_f64s(e, s.mul_f64s(s.mul_f64s(s.splat_f64s(0.25), e2), e)));
-        let [a, b, c, d] = if config.steps() == 0 {
-            let zero = s.splat_f64s(0.0);
-            [one, zero, zero, one]
-        } else {
-            let (mut before, mut last) = (s.splat_f64s(0.0), one);
-            for _ in 1..config.steps() {
-                let next = s.sub_f64s(s.mul_f64s(s.add_f64s(alpha, alpha), last), before);
-                (before, last) = (last, next);
-            }
-            let diagonal = s.sub_f64s(s.mul_f64s(last, alpha), before);
-            [
-                diagonal,
-                s.mul_f64s(last, e),
-                s.mul_f64s(last, gamma),
-                diagonal,
-            ]
-        };
+        // (U_{L-2}, U_{L-1}); an HmcConfig has at least one step.
+        let (mut before, mut last) = (s.splat_f64s(0.0), one);
+        for _ in 1..config.steps() {
+            let next = s.sub_f64s(s.mul_f64s(s.add_f64s(alpha, alpha), last), before);
+            (before, last) = (last, next);
+        }
+        let diagonal = s.sub_f64s(s.mul_f64s(last, alpha), before);
+        let (a, b, c, d) = (
+            diagonal,
+            s.mul_f64s(last, e),
+            s.mul_f64s(last, gamma),
+            diagonal,
+        );
         load_mut::<S>(&mut ahead.a)[v] = a;
         load_mut::<S>(&mut ahead.b)[v] = b;
         load_mut::<S>(&mut ahead.form_x)[v] = s.add_f64s(s.mul_f64s(a, a), s.mul_f64s(c, c));
@@ -451,6 +447,50 @@ mod tests {
             let want = u.ln();
             let ulp = (want.abs() * f64::EPSILON).max(f64::MIN_POSITIVE);
             assert!((got - want).abs() <= ulp, "{b}: {got} against {want}");
+        }
+    }
+
+    /// The blocks' coefficients are [`crate::sampling::standard_leapfrog_map`]'s at the
+    /// jittered step, and its quadratic forms, bit for bit on every path.
+    #[test]
+    fn the_coefficients_are_the_leapfrog_map_bit_for_bit() {
+        use crate::sampling::standard_leapfrog_map;
+        struct Op<'a>(&'a HmcConfig, &'a mut Ahead);
+        impl WithSimd for Op<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: Simd>(self, s: S) {
+                coefficients(s, self.0, self.1);
+            }
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        for steps in [1usize, 3, 7] {
+            let config = HmcConfig::new(0.5, steps, 0.2).unwrap();
+            for _ in 0..500 {
+                let mut ahead = Ahead::default();
+                for c in 0..CHAINS {
+                    ahead.unit[c] = (f64::from(rng.next_u32()) + 0.5) / 4_294_967_296.0;
+                    ahead.mantissa[c] = 1.0;
+                }
+                for simd in [Dispatch::detect(), Dispatch::scalar()] {
+                    let mut got = ahead;
+                    simd.run(Op(&config, &mut got));
+                    for c in 0..CHAINS {
+                        let e = config.step_size()
+                            * (1.0 + config.step_jitter() * (2.0 * ahead.unit[c] - 1.0));
+                        let [a, b, cc, d] = standard_leapfrog_map(e, steps);
+                        let want = [a, b, a * a + cc * cc, b * b + d * d, a * b + cc * d];
+                        let have = [
+                            got.a[c],
+                            got.b[c],
+                            got.form_x[c],
+                            got.form_p[c],
+                            got.form_xp[c],
+                        ];
+                        assert_eq!(have.map(f64::to_bits), want.map(f64::to_bits), "{steps}");
+                    }
+                }
+            }
         }
     }
 
