@@ -15,6 +15,8 @@
 //! and `G = S^T G^theta` with `G^theta_j = w_j (g_x sin theta_j - g_y cos theta_j)`,
 //! `w_j = m_j c_j + l_j sum_{i>j} m_i`. Everything is O(N^2) on the stack: no allocation.
 
+use core::cell::Cell;
+
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -132,6 +134,34 @@ pub struct PlanarArm<const N: usize> {
     k: SMatrix<f64, N, N>,
     /// `w_j = m_j c_j + l_j sum_{i>j} m_i` (first moment of mass carried by link `j`).
     w: [f64; N],
+    /// The link angles' cosines and sines at the last `q` asked about.
+    trig: TrigMemo<N>,
+}
+
+/// `(cos theta_j, sin theta_j)` of [`PlanarArm::absolute`] for one `q`, kept so that the
+/// several models a step evaluates at one state (`M`, `C`, `G`, the end, `J`, `J-dot`) take
+/// the `N` sines and cosines once: a plant step and a control step ask about two or three
+/// states, and evaluated afresh the sines and cosines were a fifth of the matrix's time.
+///
+/// It is a cache, not state: `q` is compared bit for bit, so a value read from it is the one
+/// the computation would give, and it takes no part in the arm's equality or its debug
+/// output. The `Cell` makes the arm `Send` but not `Sync`: each thread keeps its own model.
+#[derive(Clone, Default)]
+struct TrigMemo<const N: usize>(Cell<Option<Trig<N>>>);
+
+/// The bits of a `q` and its `(cos theta_j, sin theta_j)`.
+type Trig<const N: usize> = ([u64; N], [(f64, f64); N]);
+
+impl<const N: usize> PartialEq for TrigMemo<N> {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl<const N: usize> core::fmt::Debug for TrigMemo<N> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("TrigMemo")
+    }
 }
 
 /// The 4-DOF arm of the simulations.
@@ -237,6 +267,7 @@ impl<const N: usize> PlanarArm<N> {
             coulomb_velocity,
             k,
             w,
+            trig: TrigMemo::default(),
         }
     }
 
@@ -264,15 +295,24 @@ impl<const N: usize> PlanarArm<N> {
         self.links.iter().map(|l| l.length_m).sum()
     }
 
-    /// `(cos theta_j, sin theta_j)` of the absolute link angles `theta_j = q_0 + ... + q_j`.
+    /// `(cos theta_j, sin theta_j)` of the absolute link angles `theta_j = q_0 + ... + q_j`,
+    /// from the memo when `q` is the last one asked about (bit for bit).
     #[inline]
-    fn absolute(q: &SVector<f64, N>) -> [(f64, f64); N] {
+    fn absolute(&self, q: &SVector<f64, N>) -> [(f64, f64); N] {
+        let bits: [u64; N] = core::array::from_fn(|j| q[j].to_bits());
+        if let Some((at, cs)) = self.trig.0.get()
+            && at == bits
+        {
+            return cs;
+        }
         let mut th = 0.0;
-        core::array::from_fn(|j| {
+        let cs = core::array::from_fn(|j| {
             th += q[j];
             let (s, c) = th.sin_cos();
             (c, s)
-        })
+        });
+        self.trig.0.set(Some((bits, cs)));
+        cs
     }
 
     /// Absolute angular velocities `theta'_j = q'_0 + ... + q'_j`.
@@ -315,7 +355,7 @@ impl<const N: usize> PlanarArm<N> {
 
     /// The position of every joint (base first) and of the tool tip, in the base frame.
     pub fn joint_positions(&self, q: &SVector<f64, N>) -> Vec<Vector2<f64>> {
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let mut p = Vector2::zeros();
         let mut out = Vec::with_capacity(N + 1);
         out.push(p);
@@ -331,7 +371,7 @@ impl<const N: usize> PlanarArm<N> {
         if self.gravity == Vector2::zeros() {
             return 0.0;
         }
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let mut v = 0.0;
         for (c, w) in cs.iter().zip(&self.w) {
             v -= w * (self.gravity[0] * c.0 + self.gravity[1] * c.1);
@@ -402,7 +442,7 @@ impl<const N: usize> Robot<N, 2> for PlanarArm<N> {
 
     /// `X_end = sum_j l_j (cos theta_j, sin theta_j)`.
     fn end_position(&self, q: &SVector<f64, N>) -> Vector2<f64> {
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let mut p = Vector2::zeros();
         for (c, l) in cs.iter().zip(&self.links) {
             p += Vector2::new(c.0, c.1) * l.length_m;
@@ -412,7 +452,7 @@ impl<const N: usize> Robot<N, 2> for PlanarArm<N> {
 
     /// Column `k` is `sum_{j>=k} l_j (-sin theta_j, cos theta_j)`.
     fn jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, N> {
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let mut jac = SMatrix::<f64, 2, N>::zeros();
         let (mut x, mut y) = (0.0, 0.0);
         for k in (0..N).rev() {
@@ -427,7 +467,7 @@ impl<const N: usize> Robot<N, 2> for PlanarArm<N> {
 
     /// Column `k` is `-sum_{j>=k} l_j (cos theta_j, sin theta_j) theta'_j`.
     fn jacobian_dot(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SMatrix<f64, 2, N> {
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let thd = Self::absolute_rates(qd);
         let mut jd = SMatrix::<f64, 2, N>::zeros();
         let (mut x, mut y) = (0.0, 0.0);
@@ -443,7 +483,7 @@ impl<const N: usize> Robot<N, 2> for PlanarArm<N> {
 
     /// `J q'`, computed without forming `J`.
     fn end_velocity(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> Vector2<f64> {
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let thd = Self::absolute_rates(qd);
         let mut v = Vector2::zeros();
         for j in 0..N {
@@ -456,7 +496,7 @@ impl<const N: usize> Robot<N, 2> for PlanarArm<N> {
 impl<const N: usize> Dynamics<N> for PlanarArm<N> {
     /// `M = S^T [K_jk cos(theta_j - theta_k)] S` (module docs).
     fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let mut h = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
             h[(j, j)] = self.k[(j, j)];
@@ -472,7 +512,7 @@ impl<const N: usize> Dynamics<N> for PlanarArm<N> {
     /// `C = S^T [K_jk sin(theta_j - theta_k) theta'_k] S`, from the Christoffel symbols of
     /// `H`, so that `M-dot - 2C` is skew-symmetric.
     fn coriolis_matrix(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SMatrix<f64, N, N> {
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let thd = Self::absolute_rates(qd);
         let mut c = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
@@ -488,7 +528,7 @@ impl<const N: usize> Dynamics<N> for PlanarArm<N> {
 
     /// `C q' = S^T [sum_k K_jk sin(theta_j - theta_k) theta'_k^2]`.
     fn coriolis_torque(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SVector<f64, N> {
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let thd = Self::absolute_rates(qd);
         let mut v = SVector::<f64, N>::zeros();
         for j in 0..N {
@@ -509,7 +549,7 @@ impl<const N: usize> Dynamics<N> for PlanarArm<N> {
         if self.gravity == Vector2::zeros() {
             return SVector::zeros();
         }
-        let cs = Self::absolute(q);
+        let cs = self.absolute(q);
         let v = SVector::<f64, N>::from_fn(|j, _| {
             self.w[j] * (self.gravity[0] * cs[j].1 - self.gravity[1] * cs[j].0)
         });
@@ -709,7 +749,53 @@ mod tests {
         assert!((d[1] - (-2e-3 - 0.01 * (200f64).tanh())).abs() < 1e-12);
     }
 
+    /// Every model at `q`, evaluated on `a` (whose memo may hold another state).
+    fn models(a: &Arm4, q: &Vector4<f64>, qd: &Vector4<f64>) -> Vec<f64> {
+        let mut out = Vec::new();
+        out.extend(a.mass_matrix(q).iter());
+        out.extend(a.coriolis_matrix(q, qd).iter());
+        out.extend(a.coriolis_torque(q, qd).iter());
+        out.extend(a.gravity(q).iter());
+        out.extend(a.end_position(q).iter());
+        out.extend(a.end_velocity(q, qd).iter());
+        out.extend(a.jacobian(q).iter());
+        out.extend(a.jacobian_dot(q, qd).iter());
+        out.push(a.potential_energy(q));
+        out
+    }
+
+    #[test]
+    fn the_trig_memo_answers_for_its_own_state_only() {
+        // A vertical arm, so that gravity and the potential read the angles too.
+        let a = Arm4::new(&ArmConfig::vertical()).unwrap();
+        let qd = Vector4::new(0.3, -0.2, 0.1, 0.4);
+        let states = [
+            Vector4::new(0.1, 0.2, -0.3, 0.4),
+            Vector4::new(0.1, 0.2, -0.3, 0.4 + 1e-15),
+            // -0 and +0 differ in their bits and in their sines' signs.
+            Vector4::new(-0.0, 0.0, 0.0, 0.0),
+            Vector4::new(0.0, 0.0, 0.0, 0.0),
+            Vector4::new(0.1, 0.2, -0.3, 0.4),
+        ];
+        for q in &states {
+            let fresh = models(&Arm4::new(&ArmConfig::vertical()).unwrap(), q, &qd);
+            let memo = models(&a, q, &qd);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&memo), bits(&fresh), "at {q}");
+        }
+        // The memo is no part of the arm's equality.
+        assert_eq!(a, Arm4::new(&ArmConfig::vertical()).unwrap());
+    }
+
     proptest! {
+        #[test]
+        fn prop_the_memo_gives_a_fresh_arms_values((q, qd) in state(), (q2, qd2) in state()) {
+            let a = arm();
+            let _ = models(&a, &q2, &qd2);
+            let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+            prop_assert_eq!(bits(models(&a, &q, &qd)), bits(models(&arm(), &q, &qd)));
+        }
+
         #[test]
         fn prop_mass_matrix_is_spd_and_gives_the_kinetic_energy((q, qd) in state()) {
             let a = arm();

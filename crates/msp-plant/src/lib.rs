@@ -47,6 +47,7 @@
 //! ```
 
 pub mod arm;
+mod cholesky;
 pub mod contact;
 pub mod depth_camera;
 pub mod error;

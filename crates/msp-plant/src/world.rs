@@ -32,7 +32,7 @@
 //! the energy. The sensor frame's contact is the [`WallClassifier`] applied to the *measured*
 //! force, never the truth.
 
-use nalgebra::{Cholesky, Const, Matrix2, SMatrix, SVector, Vector2};
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -42,6 +42,7 @@ use msp_types::{
 };
 
 use crate::arm::PlanarArm;
+use crate::cholesky::Cholesky;
 use crate::contact::{ContactConfig, ContactSet, detect, friction_force};
 use crate::error::{PlantError, Result, non_negative, positive};
 use crate::object::{ObjectConfig, ObjectPose};
@@ -448,7 +449,7 @@ pub struct World<R, const N: usize> {
     contacts: ContactSet,
     /// `M(q)` and `J(q)` of the current state (computed once per step, used by the truth's
     /// energy and the next step).
-    chol: Cholesky<f64, Const<N>>,
+    chol: Cholesky<N>,
     jac: SMatrix<f64, 2, N>,
     force: Vector2<f64>,
     seated_since: Option<f64>,
@@ -480,7 +481,7 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
         }
         let encoder = EncoderModel::<N>::new(&config.sensors.encoders)?;
         let qd0 = SVector::<f64, N>::zeros();
-        let chol = Cholesky::new(robot.mass_matrix(&q0)).ok_or(PlantError::Diverged {
+        let chol = Cholesky::new(&robot.mass_matrix(&q0)).ok_or(PlantError::Diverged {
             t: 0.0,
             reason: "the inertia matrix M(q0) is not positive definite",
         })?;
@@ -706,7 +707,7 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
         let mut f_fric = Vector2::zeros();
         if !self.contacts.is_empty() && self.contact_cfg.friction_coefficient > 0.0 {
             // Linearly implicit friction (module docs).
-            let y = self.chol.solve(&jac.transpose());
+            let y = self.chol.solve_columns(&jac.transpose());
             let lambda_inv = jac * y;
             let mut c_f = Matrix2::zeros();
             for c in self.contacts.iter() {
@@ -745,10 +746,11 @@ impl<R: PlantRobot<N>, const N: usize> World<R, N> {
     /// Inertia, velocity, kinematics and contacts of the current state `(q, p)`.
     fn refresh_state(&mut self) -> Result<()> {
         let t = self.time();
-        self.chol = Cholesky::new(self.robot.mass_matrix(&self.q)).ok_or(PlantError::Diverged {
-            t,
-            reason: "the inertia matrix M(q) is not positive definite",
-        })?;
+        self.chol =
+            Cholesky::new(&self.robot.mass_matrix(&self.q)).ok_or(PlantError::Diverged {
+                t,
+                reason: "the inertia matrix M(q) is not positive definite",
+            })?;
         self.qd = self.chol.solve(&self.p);
         if !self.qd.iter().all(|v| v.is_finite()) {
             return Err(PlantError::Diverged {

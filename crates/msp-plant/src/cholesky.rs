@@ -1,0 +1,151 @@
+//! The Cholesky factor of the inertia `M(q)` for the plant's step: nalgebra's algorithm on a
+//! fixed-size array, rounding by rounding.
+//!
+//! Every plant step factors `M(q)` once and solves with it three to four times. nalgebra's
+//! `Cholesky` walks dynamically sized column views for that (its generic code serves every
+//! dimension and storage), which made the factor and its solves a quarter of a paper-setting
+//! run's time. This type does the same operations in the same order on `[[f64; N]; N]`, so
+//! that the compiler unrolls them for the arm's `N`: the factor, `M^-1 b` and the failure
+//! cases are nalgebra's bit for bit (tested against it), and every run of the matrix is the
+//! same as with nalgebra's.
+
+use nalgebra::{SMatrix, SVector};
+
+/// The lower-triangular factor `L` of a symmetric positive definite `M = L L^T`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Cholesky<const N: usize> {
+    /// `l[j][i]` is `L_ij`, column `j` contiguous (nalgebra's column-major layout); only
+    /// `i >= j` is read.
+    l: [[f64; N]; N],
+}
+
+impl<const N: usize> Cholesky<N> {
+    /// Factors `m` reading its lower triangle, or `None` when a pivot is zero, negative or
+    /// not a number (nalgebra's `Cholesky::new`).
+    pub(crate) fn new(m: &SMatrix<f64, N, N>) -> Option<Self> {
+        let mut l: [[f64; N]; N] = core::array::from_fn(|j| core::array::from_fn(|i| m[(i, j)]));
+        for j in 0..N {
+            for k in 0..j {
+                // nalgebra: col_j[j..].axpy(-L_jk, col_k[j..], 1), i.e. y = (a x) + y.
+                let factor = -l[k][j];
+                let col_k = l[k];
+                for (y, x) in l[j][j..].iter_mut().zip(&col_k[j..]) {
+                    *y += factor * x;
+                }
+            }
+            let diag = l[j][j];
+            // `try_sqrt`: a zero, negative or NaN pivot has no factor.
+            if diag.is_nan() || diag <= 0.0 {
+                return None;
+            }
+            let denom = diag.sqrt();
+            l[j][j] = denom;
+            for v in &mut l[j][j + 1..] {
+                *v /= denom;
+            }
+        }
+        Some(Self { l })
+    }
+
+    /// `M^-1 b`: forward substitution with `L`, then back substitution with `L^T`.
+    pub(crate) fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut x: [f64; N] = core::array::from_fn(|i| b[i]);
+        self.solve_in_place(&mut x);
+        SVector::from(x)
+    }
+
+    /// `M^-1 B`, column by column.
+    pub(crate) fn solve_columns<const C: usize>(
+        &self,
+        b: &SMatrix<f64, N, C>,
+    ) -> SMatrix<f64, N, C> {
+        let mut out = *b;
+        for c in 0..C {
+            let mut x: [f64; N] = core::array::from_fn(|i| b[(i, c)]);
+            self.solve_in_place(&mut x);
+            for (i, v) in x.into_iter().enumerate() {
+                out[(i, c)] = v;
+            }
+        }
+        out
+    }
+
+    fn solve_in_place(&self, x: &mut [f64; N]) {
+        let l = &self.l;
+        // L y = b (nalgebra's `solve_lower_triangular_vector_unchecked_mut`).
+        for i in 0..N {
+            let coeff = x[i] / l[i][i];
+            x[i] = coeff;
+            for k in i + 1..N {
+                x[k] += -coeff * l[i][k];
+            }
+        }
+        // L^T x = y (its `ad_solve`): the dot product summed from zero, in order.
+        for i in (0..N).rev() {
+            let mut dot = 0.0;
+            for k in i + 1..N {
+                dot += l[i][k] * x[k];
+            }
+            x[i] = (x[i] - dot) / l[i][i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix4, Matrix4x2, Vector4};
+    use proptest::prelude::*;
+
+    fn bits<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<u64> {
+        m.iter().map(|v| v.to_bits()).collect()
+    }
+
+    fn spd() -> impl Strategy<Value = Matrix4<f64>> {
+        (prop::array::uniform16(-2.0..2.0f64), 1e-6..10.0f64).prop_map(|(a, shift)| {
+            let a = Matrix4::from_column_slice(&a);
+            a * a.transpose() + Matrix4::identity() * shift
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn prop_the_factor_and_its_solves_are_nalgebras_bit_for_bit(
+            m in spd(),
+            b in prop::array::uniform4(-1e3..1e3f64),
+            bb in prop::array::uniform8(-1e3..1e3f64),
+        ) {
+            let ours = Cholesky::new(&m).unwrap();
+            let theirs = nalgebra::Cholesky::new(m).unwrap();
+            let l = SMatrix::<f64, 4, 4>::from_fn(|i, j| if i >= j { ours.l[j][i] } else { 0.0 });
+            prop_assert_eq!(bits(&l), bits(&theirs.l()));
+            let b = Vector4::from(b);
+            prop_assert_eq!(bits(&ours.solve(&b)), bits(&theirs.solve(&b)));
+            let bb = Matrix4x2::from_column_slice(&bb);
+            prop_assert_eq!(bits(&ours.solve_columns(&bb)), bits(&theirs.solve(&bb)));
+        }
+
+        #[test]
+        fn prop_it_fails_where_nalgebra_fails(a in prop::array::uniform16(-2.0..2.0f64)) {
+            // Symmetric but indefinite about half of the time.
+            let a = Matrix4::from_column_slice(&a);
+            let m = a + a.transpose();
+            prop_assert_eq!(Cholesky::new(&m).is_some(), nalgebra::Cholesky::new(m).is_some());
+        }
+    }
+
+    #[test]
+    fn zero_negative_and_nan_pivots_have_no_factor() {
+        let mut m = Matrix4::<f64>::identity();
+        for bad in [0.0, -1.0, f64::NAN] {
+            m[(2, 2)] = bad;
+            assert!(Cholesky::new(&m).is_none(), "{bad}");
+            assert!(nalgebra::Cholesky::new(m).is_none(), "{bad}");
+        }
+        // Only the lower triangle is read, as nalgebra's.
+        let mut m = Matrix4::<f64>::identity() * 4.0;
+        m[(0, 3)] = f64::NAN;
+        let c = Cholesky::new(&m).unwrap();
+        assert_eq!(c.solve(&Vector4::repeat(4.0)), Vector4::repeat(1.0));
+    }
+}
