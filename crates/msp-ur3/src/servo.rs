@@ -26,8 +26,10 @@
 //!
 //! The reference and the joint servo are integrated at the plant's step.
 
+use core::cell::Cell;
+
 use msp_types::Dynamics;
-use nalgebra::{Vector2, Vector6};
+use nalgebra::{Matrix6, Vector2, Vector6};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::ModelError;
@@ -252,8 +254,24 @@ impl Servoj {
         qd: &Joints,
         x_c: &Vector2<f64>,
     ) -> Vector6<f64> {
+        self.torque_with(arm, arm.dynamics(), t_s, dt_s, q, qd, x_c)
+    }
+
+    /// [`Servoj::torque`] with the arm's `M`, `C` and `G` taken from `dynamics` (the same
+    /// arm's, memoised by [`Ur3Plant`]).
+    #[allow(clippy::too_many_arguments)]
+    fn torque_with(
+        &mut self,
+        arm: &PlanarUr3,
+        dynamics: &impl Dynamics<6>,
+        t_s: f64,
+        dt_s: f64,
+        q: &Joints,
+        qd: &Joints,
+        x_c: &Vector2<f64>,
+    ) -> Vector6<f64> {
         if let Some(a) = self.braking_rad_s2 {
-            return self.brake(arm, a, dt_s, q, qd);
+            return self.brake(dynamics, a, dt_s, q, qd);
         }
         // A half step of slack: the sample lands on the step nearest each period boundary.
         if t_s + 0.5 * dt_s >= self.next_sample_s {
@@ -270,27 +288,26 @@ impl Servoj {
         let qdd_ref = (self.target - self.q_ref - self.qd_ref * self.config.lookahead_s) * k;
         self.qd_ref += qdd_ref * dt_s;
         self.q_ref += self.qd_ref * dt_s;
-        self.joint_servo(arm, &qdd_ref, q, qd)
+        self.joint_servo(dynamics, &qdd_ref, q, qd)
     }
 
     /// The drives' computed torque tracking the reference, with its acceleration `qdd_ref`.
     fn joint_servo(
         &self,
-        arm: &PlanarUr3,
+        d: &impl Dynamics<6>,
         qdd_ref: &Joints,
         q: &Joints,
         qd: &Joints,
     ) -> Vector6<f64> {
-        let d = arm.dynamics();
         let a = qdd_ref + (self.qd_ref - qd) * self.kv + (self.q_ref - q) * self.kp;
-        d.mass_matrix(q) * a + d.coriolis_matrix(q, qd) * qd + Dynamics::gravity(d, q)
+        d.mass_matrix(q) * a + d.coriolis_matrix(q, qd) * qd + d.gravity(q)
     }
 
     /// One step of a stop: each joint's reference speed falls by `a dt` to zero, the
     /// commands unread.
     fn brake(
         &mut self,
-        arm: &PlanarUr3,
+        dynamics: &impl Dynamics<6>,
         a: f64,
         dt_s: f64,
         q: &Joints,
@@ -304,16 +321,105 @@ impl Servoj {
         self.qd_ref += qdd_ref * dt_s;
         self.q_ref += self.qd_ref * dt_s;
         self.target = self.q_ref;
-        self.joint_servo(arm, &qdd_ref, q, qd)
+        self.joint_servo(dynamics, &qdd_ref, q, qd)
     }
 }
 
 /// The UR3 as the simulated world's robot: the planar arm with its servoj
 /// ([`msp_plant::PlantRobot`] with its own servo).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Ur3Plant {
     arm: PlanarUr3,
     servo: Servoj,
+    memo: DynamicsMemo,
+}
+
+/// The arm's `M(q)`, `C(q, q')` and `G(q)` at the last state each was asked about. A plant
+/// step asks the servo's computed torque and the world's integrator for them at the same
+/// states (`M` at the state the last step ended in, `G` and `C(q, q')` at the step's start),
+/// and the UR3's composite-body dynamics are most of its step's time. The states are compared
+/// bit for bit, so a memoised value is the one the computation would give; the memo takes no
+/// part in the plant's equality.
+#[derive(Clone, Default)]
+struct DynamicsMemo {
+    mass: Cell<Option<([u64; 6], Matrix6<f64>)>>,
+    coriolis: Cell<Option<([u64; 12], Matrix6<f64>)>>,
+    gravity: Cell<Option<([u64; 6], Joints)>>,
+}
+
+impl PartialEq for DynamicsMemo {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl core::fmt::Debug for DynamicsMemo {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("DynamicsMemo")
+    }
+}
+
+/// The bits of `N` values, the memo's key.
+fn key<const N: usize>(v: impl IntoIterator<Item = f64>) -> [u64; N] {
+    let mut out = [0; N];
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = x.to_bits();
+    }
+    out
+}
+
+/// `value` of `cell` if its key is `at`, else `compute()` stored under `at`.
+fn memoised<const K: usize, T: Copy>(
+    cell: &Cell<Option<([u64; K], T)>>,
+    at: [u64; K],
+    compute: impl FnOnce() -> T,
+) -> T {
+    if let Some((k, v)) = cell.get()
+        && k == at
+    {
+        return v;
+    }
+    let v = compute();
+    cell.set(Some((at, v)));
+    v
+}
+
+/// The arm's dynamics through the plant's memo.
+struct Memoised<'a> {
+    arm: &'a PlanarUr3,
+    memo: &'a DynamicsMemo,
+}
+
+impl Dynamics<6> for Memoised<'_> {
+    fn mass_matrix(&self, q: &Joints) -> Matrix6<f64> {
+        memoised(&self.memo.mass, key(q.iter().copied()), || {
+            self.arm.mass_matrix(q)
+        })
+    }
+
+    fn coriolis_matrix(&self, q: &Joints, qd: &Joints) -> Matrix6<f64> {
+        let at = key(q.iter().chain(qd.iter()).copied());
+        memoised(&self.memo.coriolis, at, || self.arm.coriolis_matrix(q, qd))
+    }
+
+    fn gravity(&self, q: &Joints) -> Joints {
+        memoised(&self.memo.gravity, key(q.iter().copied()), || {
+            self.arm.gravity(q)
+        })
+    }
+
+    fn friction(&self, q: &Joints, qd: &Joints) -> Joints {
+        self.arm.friction(q, qd)
+    }
+}
+
+impl Ur3Plant {
+    fn memoised(&self) -> Memoised<'_> {
+        Memoised {
+            arm: &self.arm,
+            memo: &self.memo,
+        }
+    }
 }
 
 impl Ur3Plant {
@@ -325,6 +431,7 @@ impl Ur3Plant {
         Ok(Self {
             arm,
             servo: Servoj::new(servo, q0)?,
+            memo: DynamicsMemo::default(),
         })
     }
 
@@ -360,15 +467,15 @@ impl msp_types::Robot<6, 2> for Ur3Plant {
 
 impl Dynamics<6> for Ur3Plant {
     fn mass_matrix(&self, q: &Joints) -> nalgebra::Matrix6<f64> {
-        self.arm.mass_matrix(q)
+        self.memoised().mass_matrix(q)
     }
 
     fn coriolis_matrix(&self, q: &Joints, qd: &Joints) -> nalgebra::Matrix6<f64> {
-        self.arm.coriolis_matrix(q, qd)
+        self.memoised().coriolis_matrix(q, qd)
     }
 
     fn gravity(&self, q: &Joints) -> Joints {
-        self.arm.gravity(q)
+        self.memoised().gravity(q)
     }
 
     fn friction(&self, q: &Joints, qd: &Joints) -> Joints {
@@ -389,6 +496,49 @@ impl msp_plant::PlantRobot<6> for Ur3Plant {
         qd: &Joints,
         x_c: &Vector2<f64>,
     ) -> Option<Joints> {
-        Some(self.servo.torque(&self.arm, t_s, dt_s, q, qd, x_c))
+        let dynamics = Memoised {
+            arm: &self.arm,
+            memo: &self.memo,
+        };
+        Some(
+            self.servo
+                .torque_with(&self.arm, &dynamics, t_s, dt_s, q, qd, x_c),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ELBOW_UP_SEED_RAD;
+
+    #[test]
+    fn the_plants_memo_answers_for_its_own_state_only() {
+        let arm = PlanarUr3::paper();
+        let q0 = arm
+            .posture(&Vector2::new(0.25, 0.0), &Joints::from(ELBOW_UP_SEED_RAD))
+            .unwrap();
+        let plant = Ur3Plant::new(arm, ServojConfig::cb3(), &q0).unwrap();
+        let d = arm.dynamics();
+        let q1 = q0 + Joints::repeat(1e-3);
+        let v0 = Joints::new(0.5, -0.4, 0.8, 1.0, -0.6, 0.3);
+        let v1 = v0 + Joints::repeat(1e-12);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // Each state asked twice in a row, then after another one.
+        for (q, v) in [(q0, v0), (q0, v0), (q0, v1), (q1, v1), (q0, v0), (q1, v0)] {
+            assert_eq!(
+                bits(plant.mass_matrix(&q).as_slice()),
+                bits(d.mass_matrix(&q).as_slice())
+            );
+            assert_eq!(
+                bits(plant.coriolis_matrix(&q, &v).as_slice()),
+                bits(d.coriolis_matrix(&q, &v).as_slice())
+            );
+            assert_eq!(
+                bits(plant.gravity(&q).as_slice()),
+                bits(d.gravity(&q).as_slice())
+            );
+        }
+        assert_eq!(plant, Ur3Plant::new(arm, ServojConfig::cb3(), &q0).unwrap());
     }
 }
