@@ -124,6 +124,10 @@ impl ArmConfig {
 
 /// A planar serial arm with `N` revolute joints, implementing the kinematics
 /// ([`Robot<N, 2>`]) and the true dynamics ([`Dynamics<N>`]) of (57).
+///
+/// It keeps the sines and cosines of the last joint position it was asked about, so that
+/// the models of one state share them (the same values bit for bit); that memo makes it
+/// `Send` but not `Sync`: give each thread its own arm (it is `Clone`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "ArmConfig", into = "ArmConfig")]
 pub struct PlanarArm<const N: usize> {

@@ -327,6 +327,10 @@ impl Servoj {
 
 /// The UR3 as the simulated world's robot: the planar arm with its servoj
 /// ([`msp_plant::PlantRobot`] with its own servo).
+///
+/// It keeps `M`, `C` and `G` at the last state each was asked about, which the servo and the
+/// world's integrator share within a step (the same values bit for bit); that memo makes it
+/// `Clone` and `Send` but neither `Copy` nor `Sync`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ur3Plant {
     arm: PlanarUr3,
