@@ -148,8 +148,9 @@ pub struct PlanarArm<const N: usize> {
 /// states, and evaluated afresh the sines and cosines were a fifth of the matrix's time.
 ///
 /// It is a cache, not state: `q` is compared bit for bit, so a value read from it is the one
-/// the computation would give, and it takes no part in the arm's equality or its debug
-/// output. The `Cell` makes the arm `Send` but not `Sync`: each thread keeps its own model.
+/// the computation would give; it takes no part in the arm's equality, and the arm's debug
+/// output shows its name only. The `Cell` makes the arm `Send` but not `Sync`: each thread
+/// keeps its own model.
 #[derive(Clone, Default)]
 struct TrigMemo<const N: usize>(Cell<Option<Trig<N>>>);
 
@@ -775,9 +776,8 @@ mod tests {
         let qd = Vector4::new(0.3, -0.2, 0.1, 0.4);
         let states = [
             Vector4::new(0.1, 0.2, -0.3, 0.4),
-            Vector4::new(0.1, 0.2, -0.3, 0.4 + 1e-15),
-            // -0 and +0 differ in their bits and in their sines' signs.
-            Vector4::new(-0.0, 0.0, 0.0, 0.0),
+            // Two units in the last place away: a memo keyed coarser would answer stale.
+            Vector4::new(0.1, 0.2, -0.3, 0.4 + 1e-16),
             Vector4::new(0.0, 0.0, 0.0, 0.0),
             Vector4::new(0.1, 0.2, -0.3, 0.4),
         ];

@@ -6,7 +6,8 @@
 //! dimension and storage), which made the factor and its solves a quarter of a paper-setting
 //! run's time. This type does the same operations in the same order on `[[f64; N]; N]`, so
 //! that the compiler unrolls them for the arm's `N`: the factor, `M^-1 b` and the failure
-//! cases are nalgebra's bit for bit (tested against it), and every run of the matrix is the
+//! cases are nalgebra's bit for bit for every `N` (tested against it at 4, 6 and 10, the last
+//! past the eight running sums of nalgebra's dot product), and every run of the matrix is the
 //! same as with nalgebra's.
 
 use nalgebra::{SMatrix, SVector};
@@ -80,49 +81,92 @@ impl<const N: usize> Cholesky<N> {
                 x[k] += -coeff * l[i][k];
             }
         }
-        // L^T x = y (its `ad_solve`): the dot product summed from zero, in order.
+        // L^T x = y (its `ad_solve`).
         for i in (0..N).rev() {
-            let mut dot = 0.0;
-            for k in i + 1..N {
-                dot += l[i][k] * x[k];
-            }
+            let dot = if N <= 8 {
+                // At most seven terms: nalgebra's sum from +0 in order (what `dot` gives
+                // there), written plainly so that the compiler unrolls it.
+                let mut acc = 0.0;
+                for k in i + 1..N {
+                    acc += l[i][k] * x[k];
+                }
+                acc
+            } else {
+                dot(&l[i][i + 1..], &x[i + 1..])
+            };
             x[i] = (x[i] - dot) / l[i][i];
         }
     }
 }
 
+/// nalgebra's dot product of two dynamically sized views (`dotx`): eight running sums over
+/// whole blocks of eight, folded into the result as `(s0 + s4) + (s1 + s5) + ...`, then the
+/// remainder added in order. Below eight terms that is the sum from `+0` in order.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 8];
+    let blocks = a.len() / 8;
+    for (ca, cb) in a.chunks_exact(8).zip(b.chunks_exact(8)) {
+        for k in 0..8 {
+            acc[k] += ca[k] * cb[k];
+        }
+    }
+    let mut res = 0.0;
+    for k in 0..4 {
+        res += acc[k] + acc[k + 4];
+    }
+    for (x, y) in a[blocks * 8..].iter().zip(&b[blocks * 8..]) {
+        res += x * y;
+    }
+    res
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Matrix4, Matrix4x2, Vector4};
+    use nalgebra::{Matrix4, Vector4};
     use proptest::prelude::*;
 
     fn bits<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<u64> {
         m.iter().map(|v| v.to_bits()).collect()
     }
 
-    fn spd() -> impl Strategy<Value = Matrix4<f64>> {
-        (prop::array::uniform16(-2.0..2.0f64), 1e-6..10.0f64).prop_map(|(a, shift)| {
-            let a = Matrix4::from_column_slice(&a);
-            a * a.transpose() + Matrix4::identity() * shift
+    /// A random symmetric positive definite `N x N` matrix `A A^T + shift I`.
+    fn spd<const N: usize>() -> impl Strategy<Value = SMatrix<f64, N, N>> {
+        (prop::collection::vec(-2.0..2.0f64, N * N), 1e-6..10.0f64).prop_map(|(a, shift)| {
+            let a = SMatrix::<f64, N, N>::from_column_slice(&a);
+            a * a.transpose() + SMatrix::<f64, N, N>::identity() * shift
         })
+    }
+
+    /// Ours against nalgebra's: the factor, a solve and a two-column solve, bit for bit.
+    fn agree<const N: usize>(m: SMatrix<f64, N, N>, b: &[f64]) -> Result<(), TestCaseError> {
+        let ours = Cholesky::new(&m).unwrap();
+        let theirs = nalgebra::Cholesky::new(m).unwrap();
+        let l = SMatrix::<f64, N, N>::from_fn(|i, j| if i >= j { ours.l[j][i] } else { 0.0 });
+        prop_assert_eq!(bits(&l), bits(&theirs.l()));
+        let v = SVector::<f64, N>::from_column_slice(&b[..N]);
+        prop_assert_eq!(bits(&ours.solve(&v)), bits(&theirs.solve(&v)));
+        let bb = SMatrix::<f64, N, 2>::from_column_slice(&b[..2 * N]);
+        prop_assert_eq!(bits(&ours.solve_columns(&bb)), bits(&theirs.solve(&bb)));
+        Ok(())
+    }
+
+    fn rhs() -> impl Strategy<Value = Vec<f64>> {
+        prop::collection::vec(-1e3..1e3f64, 20)
     }
 
     proptest! {
         #[test]
         fn prop_the_factor_and_its_solves_are_nalgebras_bit_for_bit(
-            m in spd(),
-            b in prop::array::uniform4(-1e3..1e3f64),
-            bb in prop::array::uniform8(-1e3..1e3f64),
+            m4 in spd::<4>(),
+            m6 in spd::<6>(),
+            m10 in spd::<10>(),
+            b in rhs(),
         ) {
-            let ours = Cholesky::new(&m).unwrap();
-            let theirs = nalgebra::Cholesky::new(m).unwrap();
-            let l = SMatrix::<f64, 4, 4>::from_fn(|i, j| if i >= j { ours.l[j][i] } else { 0.0 });
-            prop_assert_eq!(bits(&l), bits(&theirs.l()));
-            let b = Vector4::from(b);
-            prop_assert_eq!(bits(&ours.solve(&b)), bits(&theirs.solve(&b)));
-            let bb = Matrix4x2::from_column_slice(&bb);
-            prop_assert_eq!(bits(&ours.solve_columns(&bb)), bits(&theirs.solve(&bb)));
+            // 4: the planar arm; 6: the UR3; 10: past nalgebra's eight running sums.
+            agree(m4, &b)?;
+            agree(m6, &b)?;
+            agree(m10, &b)?;
         }
 
         #[test]
@@ -137,11 +181,20 @@ mod tests {
     #[test]
     fn zero_negative_and_nan_pivots_have_no_factor() {
         let mut m = Matrix4::<f64>::identity();
-        for bad in [0.0, -1.0, f64::NAN] {
+        for bad in [0.0, -0.0, -1.0, f64::NEG_INFINITY, f64::NAN] {
             m[(2, 2)] = bad;
             assert!(Cholesky::new(&m).is_none(), "{bad}");
             assert!(nalgebra::Cholesky::new(m).is_none(), "{bad}");
         }
+        // +inf passes the pivot test in both (and leaves an unusable factor in both).
+        m[(2, 2)] = f64::INFINITY;
+        let (ours, theirs) = (Cholesky::new(&m), nalgebra::Cholesky::new(m));
+        assert!(ours.is_some() && theirs.is_some());
+        let b = Vector4::repeat(1.0);
+        assert_eq!(
+            bits(&ours.unwrap().solve(&b)),
+            bits(&theirs.unwrap().solve(&b))
+        );
         // Only the lower triangle is read, as nalgebra's.
         let mut m = Matrix4::<f64>::identity() * 4.0;
         m[(0, 3)] = f64::NAN;
