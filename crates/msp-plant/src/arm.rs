@@ -15,11 +15,10 @@
 //! and `G = S^T G^theta` with `G^theta_j = w_j (g_x sin theta_j - g_y cos theta_j)`,
 //! `w_j = m_j c_j + l_j sum_{i>j} m_i`. Everything is O(N^2) on the stack: no allocation.
 
-use core::cell::Cell;
-
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
+use msp_types::memo::LastValue;
 use msp_types::{Dynamics, Robot};
 
 use crate::error::{PlantError, Result, finite, non_negative, positive};
@@ -138,35 +137,10 @@ pub struct PlanarArm<const N: usize> {
     k: SMatrix<f64, N, N>,
     /// `w_j = m_j c_j + l_j sum_{i>j} m_i` (first moment of mass carried by link `j`).
     w: [f64; N],
-    /// The link angles' cosines and sines at the last `q` asked about.
-    trig: TrigMemo<N>,
-}
-
-/// `(cos theta_j, sin theta_j)` of [`PlanarArm::absolute`] for one `q`, kept so that the
-/// several models a step evaluates at one state (`M`, `C`, `G`, the end, `J`, `J-dot`) take
-/// the `N` sines and cosines once: a plant step and a control step ask about two or three
-/// states, and evaluated afresh the sines and cosines were a fifth of the matrix's time.
-///
-/// It is a cache, not state: `q` is compared bit for bit, so a value read from it is the one
-/// the computation would give; it takes no part in the arm's equality, and the arm's debug
-/// output shows its name only. The `Cell` makes the arm `Send` but not `Sync`: each thread
-/// keeps its own model.
-#[derive(Clone, Default)]
-struct TrigMemo<const N: usize>(Cell<Option<Trig<N>>>);
-
-/// The bits of a `q` and its `(cos theta_j, sin theta_j)`.
-type Trig<const N: usize> = ([u64; N], [(f64, f64); N]);
-
-impl<const N: usize> PartialEq for TrigMemo<N> {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-impl<const N: usize> core::fmt::Debug for TrigMemo<N> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str("TrigMemo")
-    }
+    /// The link angles' cosines and sines at the last `q` asked about: the models a plant
+    /// or control step evaluates at one state (`M`, `C`, `G`, the end, `J`, `J-dot`) take the
+    /// `N` sines and cosines once (evaluated afresh they were a fifth of the matrix's time).
+    trig: LastValue<N, [(f64, f64); N]>,
 }
 
 /// The 4-DOF arm of the simulations.
@@ -272,7 +246,7 @@ impl<const N: usize> PlanarArm<N> {
             coulomb_velocity,
             k,
             w,
-            trig: TrigMemo::default(),
+            trig: LastValue::default(),
         }
     }
 
@@ -304,20 +278,14 @@ impl<const N: usize> PlanarArm<N> {
     /// from the memo when `q` is the last one asked about (bit for bit).
     #[inline]
     fn absolute(&self, q: &SVector<f64, N>) -> [(f64, f64); N] {
-        let bits: [u64; N] = core::array::from_fn(|j| q[j].to_bits());
-        if let Some((at, cs)) = self.trig.0.get()
-            && at == bits
-        {
-            return cs;
-        }
-        let mut th = 0.0;
-        let cs = core::array::from_fn(|j| {
-            th += q[j];
-            let (s, c) = th.sin_cos();
-            (c, s)
-        });
-        self.trig.0.set(Some((bits, cs)));
-        cs
+        self.trig.get_or(core::array::from_fn(|j| q[j]), || {
+            let mut th = 0.0;
+            core::array::from_fn(|j| {
+                th += q[j];
+                let (s, c) = th.sin_cos();
+                (c, s)
+            })
+        })
     }
 
     /// Absolute angular velocities `theta'_j = q'_0 + ... + q'_j`.

@@ -41,6 +41,7 @@ pub mod error;
 pub mod frame;
 pub mod gaussian;
 pub mod hole;
+pub mod memo;
 pub mod robot;
 pub mod sensor;
 pub mod task;

@@ -26,9 +26,8 @@
 //!
 //! The reference and the joint servo are integrated at the plant's step.
 
-use core::cell::Cell;
-
 use msp_types::Dynamics;
+use msp_types::memo::LastValue;
 use nalgebra::{Matrix6, Vector2, Vector6};
 use serde::{Deserialize, Serialize};
 
@@ -341,51 +340,12 @@ pub struct Ur3Plant {
 /// The arm's `M(q)`, `C(q, q')` and `G(q)` at the last state each was asked about. A plant
 /// step asks the servo's computed torque and the world's integrator for them at the same
 /// states (`M` at the state the last step ended in, `G` and `C(q, q')` at the step's start),
-/// and the UR3's composite-body dynamics are most of its step's time. The states are compared
-/// bit for bit, so a memoised value is the one the computation would give; the memo takes no
-/// part in the plant's equality.
-#[derive(Clone, Default)]
+/// and the UR3's composite-body dynamics are most of its step's time.
+#[derive(Debug, Clone, Default, PartialEq)]
 struct DynamicsMemo {
-    mass: Cell<Option<([u64; 6], Matrix6<f64>)>>,
-    coriolis: Cell<Option<([u64; 12], Matrix6<f64>)>>,
-    gravity: Cell<Option<([u64; 6], Joints)>>,
-}
-
-impl PartialEq for DynamicsMemo {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-impl core::fmt::Debug for DynamicsMemo {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str("DynamicsMemo")
-    }
-}
-
-/// The bits of `N` values, the memo's key.
-fn key<const N: usize>(v: impl IntoIterator<Item = f64>) -> [u64; N] {
-    let mut out = [0; N];
-    for (o, x) in out.iter_mut().zip(v) {
-        *o = x.to_bits();
-    }
-    out
-}
-
-/// `value` of `cell` if its key is `at`, else `compute()` stored under `at`.
-fn memoised<const K: usize, T: Copy>(
-    cell: &Cell<Option<([u64; K], T)>>,
-    at: [u64; K],
-    compute: impl FnOnce() -> T,
-) -> T {
-    if let Some((k, v)) = cell.get()
-        && k == at
-    {
-        return v;
-    }
-    let v = compute();
-    cell.set(Some((at, v)));
-    v
+    mass: LastValue<6, Matrix6<f64>>,
+    coriolis: LastValue<12, Matrix6<f64>>,
+    gravity: LastValue<6, Joints>,
 }
 
 /// The arm's dynamics through the plant's memo.
@@ -396,20 +356,22 @@ struct Memoised<'a> {
 
 impl Dynamics<6> for Memoised<'_> {
     fn mass_matrix(&self, q: &Joints) -> Matrix6<f64> {
-        memoised(&self.memo.mass, key(q.iter().copied()), || {
-            self.arm.mass_matrix(q)
-        })
+        self.memo
+            .mass
+            .get_or(q.data.0[0], || self.arm.mass_matrix(q))
     }
 
     fn coriolis_matrix(&self, q: &Joints, qd: &Joints) -> Matrix6<f64> {
-        let at = key(q.iter().chain(qd.iter()).copied());
-        memoised(&self.memo.coriolis, at, || self.arm.coriolis_matrix(q, qd))
+        let at = core::array::from_fn(|i| if i < 6 { q[i] } else { qd[i - 6] });
+        self.memo
+            .coriolis
+            .get_or(at, || self.arm.coriolis_matrix(q, qd))
     }
 
     fn gravity(&self, q: &Joints) -> Joints {
-        memoised(&self.memo.gravity, key(q.iter().copied()), || {
-            self.arm.gravity(q)
-        })
+        self.memo
+            .gravity
+            .get_or(q.data.0[0], || self.arm.gravity(q))
     }
 
     fn friction(&self, q: &Joints, qd: &Joints) -> Joints {
@@ -424,9 +386,7 @@ impl Ur3Plant {
             memo: &self.memo,
         }
     }
-}
 
-impl Ur3Plant {
     /// The arm with a servo at rest at `q0`.
     ///
     /// # Errors
