@@ -194,7 +194,10 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: FnMut(usize, &[Lanes; 6], usize)>(
             until_kept -= 1;
             if until_kept == 0 {
                 until_kept = thin;
-                let x = state.x.map(|xj| lanes(s, &xj));
+                let mut x = [[0.0; CHAINS]; 6];
+                for (xj, state_j) in x.iter_mut().zip(&state.x) {
+                    *xj = lanes(s, state_j);
+                }
                 keep(first, &x, CHAINS.min(kept - first));
                 first += CHAINS;
             }
@@ -218,8 +221,11 @@ struct State<S: Simd> {
 #[inline(always)]
 fn lanes<S: Simd>(_s: S, v: &[S::f64s; CHAINS]) -> Lanes {
     let mut out = [0.0; CHAINS];
-    let g = CHAINS / S::F64_LANES;
-    load_mut::<S>(&mut out).copy_from_slice(&v[..g]);
+    // Vector by vector (a slice copy of `g` vectors would call memcpy: its length is not a
+    // constant to the compiler).
+    for (o, &vector) in load_mut::<S>(&mut out).iter_mut().zip(v) {
+        *o = vector;
+    }
     out
 }
 

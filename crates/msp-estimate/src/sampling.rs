@@ -392,7 +392,15 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
             let mut cols = u.columns_mut();
             crate::chains::run(simd, config, rng, n, |first, x, count| {
                 for (col, xj) in cols.iter_mut().zip(x) {
-                    col[first..first + count].copy_from_slice(&xj[..count]);
+                    if let Some(whole) = col[first..].first_chunk_mut::<{ crate::chains::CHAINS }>()
+                        && count == crate::chains::CHAINS
+                    {
+                        // A copy of constant length, which the compiler inlines (a copy of
+                        // `count` values would call memcpy for every kept transition).
+                        *whole = *xj;
+                    } else {
+                        col[first..first + count].copy_from_slice(&xj[..count]);
+                    }
                 }
             })
             .rate()
