@@ -74,12 +74,48 @@ impl Acceptance {
     }
 }
 
+/// Where the chains' kept states go (see [`run`]).
+pub(crate) trait Keep {
+    /// The states of a kept transition: `states[j][c]` is coordinate `j` of chain `c`,
+    /// particle `first + c` for `c < count`.
+    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize);
+}
+
+impl<F: FnMut(usize, &[Lanes; 6], usize)> Keep for F {
+    #[inline(always)]
+    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize) {
+        self(first, states, count);
+    }
+}
+
+/// The whitened particles' six coordinate columns as a [`Keep`]: a method, not a closure, so
+/// that it is compiled into the dispatched loop with its instruction set (a closure from
+/// outside is called out of line, 250 times an update).
+pub(crate) struct Columns<'a>(pub [&'a mut [f64]; 6]);
+
+impl Keep for Columns<'_> {
+    #[inline(always)]
+    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize) {
+        for (col, xj) in self.0.iter_mut().zip(states) {
+            if let Some(whole) = col[first..].first_chunk_mut::<CHAINS>()
+                && count == CHAINS
+            {
+                // A copy of constant length, which the compiler inlines (a copy of `count`
+                // values calls memcpy).
+                *whole = *xj;
+            } else {
+                col[first..first + count].copy_from_slice(&xj[..count]);
+            }
+        }
+    }
+}
+
 /// Runs the [`CHAINS`] chains (see the [module](self) docs) with the HMC settings, burn-in
 /// and thinning of `sampler` until `kept` particles are kept, handing the chains' states at
-/// each kept transition to `keep(first, states, count)`: `states[j][c]` is coordinate `j` of
+/// each kept transition to [`Keep::keep`]`(first, states, count)`: `states[j][c]` is coordinate `j` of
 /// chain `c`, particle `first + c` for `c < count` (`count` is [`CHAINS`] but at the end,
 /// where the chains' states past `kept` are dropped).
-pub(crate) fn run<R: Rng + ?Sized, F: FnMut(usize, &[Lanes; 6], usize)>(
+pub(crate) fn run<R: Rng + ?Sized, F: Keep>(
     simd: Dispatch,
     sampler: &SamplerConfig,
     rng: &mut R,
@@ -105,7 +141,7 @@ struct Run<'a, R: ?Sized, F> {
     keep: F,
 }
 
-impl<R: Rng + ?Sized, F: FnMut(usize, &[Lanes; 6], usize)> WithSimd for Run<'_, R, F> {
+impl<R: Rng + ?Sized, F: Keep> WithSimd for Run<'_, R, F> {
     type Output = Acceptance;
 
     #[inline(always)]
@@ -130,10 +166,7 @@ fn load_mut<S: Simd>(v: &mut Lanes) -> &mut [S::f64s] {
 }
 
 #[inline(always)]
-fn run_in<S: Simd, R: Rng + ?Sized, F: FnMut(usize, &[Lanes; 6], usize)>(
-    s: S,
-    op: Run<'_, R, F>,
-) -> Acceptance {
+fn run_in<S: Simd, R: Rng + ?Sized, F: Keep>(s: S, op: Run<'_, R, F>) -> Acceptance {
     let Run {
         config,
         rng,
@@ -198,7 +231,7 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: FnMut(usize, &[Lanes; 6], usize)>(
                 for (xj, state_j) in x.iter_mut().zip(&state.x) {
                     *xj = lanes(s, state_j);
                 }
-                keep(first, &x, CHAINS.min(kept - first));
+                keep.keep(first, &x, CHAINS.min(kept - first));
                 first += CHAINS;
             }
         }
@@ -516,11 +549,17 @@ mod tests {
                     thin,
                     ..SamplerConfig::default()
                 };
-                let acceptance = run(simd, &sampler, &mut rng, kept, |first, x, count| {
-                    for c in 0..count {
-                        got[first + c] = x.map(|xj| xj[c]);
-                    }
-                });
+                let acceptance = run(
+                    simd,
+                    &sampler,
+                    &mut rng,
+                    kept,
+                    |first: usize, x: &[Lanes; 6], count: usize| {
+                        for c in 0..count {
+                            got[first + c] = x.map(|xj| xj[c]);
+                        }
+                    },
+                );
                 // The reference.
                 let mut rng_ref = ChaCha8Rng::seed_from_u64(31);
                 let t = crate::normal::tables();

@@ -344,11 +344,17 @@ pub fn draw_hmc<R: Rng + ?Sized>(
 ) -> Option<f64> {
     let simd = crate::soa::Dispatch::detect();
     let n = out.len();
-    crate::chains::run(simd, config, rng, n, |first, x, count| {
-        for (c, z) in out[first..first + count].iter_mut().enumerate() {
-            *z = affine_lower(mean, lower, &SVector::from(x.map(|xj| xj[c])));
-        }
-    })
+    crate::chains::run(
+        simd,
+        config,
+        rng,
+        n,
+        |first: usize, x: &[[f64; crate::chains::CHAINS]; 6], count: usize| {
+            for (c, z) in out[first..first + count].iter_mut().enumerate() {
+                *z = affine_lower(mean, lower, &SVector::from(x.map(|xj| xj[c])));
+            }
+        },
+    )
     .rate()
 }
 
@@ -389,21 +395,8 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
         }
         SamplerKind::Hmc => {
             let n = u.len();
-            let mut cols = u.columns_mut();
-            crate::chains::run(simd, config, rng, n, |first, x, count| {
-                for (col, xj) in cols.iter_mut().zip(x) {
-                    if let Some(whole) = col[first..].first_chunk_mut::<{ crate::chains::CHAINS }>()
-                        && count == crate::chains::CHAINS
-                    {
-                        // A copy of constant length, which the compiler inlines (a copy of
-                        // `count` values would call memcpy for every kept transition).
-                        *whole = *xj;
-                    } else {
-                        col[first..first + count].copy_from_slice(&xj[..count]);
-                    }
-                }
-            })
-            .rate()
+            let cols = crate::chains::Columns(u.columns_mut());
+            crate::chains::run(simd, config, rng, n, cols).rate()
         }
     };
     crate::soa::map_lower(simd, mean, lower, u, z);
