@@ -77,13 +77,13 @@ impl Acceptance {
 /// Where the chains' kept states go (see [`run`]).
 pub(crate) trait Keep {
     /// The states of a kept transition: `states[j][c]` is coordinate `j` of chain `c`,
-    /// particle `first + c` for `c < count`.
-    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize);
+    /// particle `first + c` for `c < count`; `s` is the instruction set the chains run with.
+    fn keep<S: Simd>(&mut self, s: S, first: usize, states: &[Lanes; 6], count: usize);
 }
 
 impl<F: FnMut(usize, &[Lanes; 6], usize)> Keep for F {
     #[inline(always)]
-    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize) {
+    fn keep<S: Simd>(&mut self, _s: S, first: usize, states: &[Lanes; 6], count: usize) {
         self(first, states, count);
     }
 }
@@ -95,7 +95,7 @@ pub(crate) struct Columns<'a>(pub [&'a mut [f64]; 6]);
 
 impl Keep for Columns<'_> {
     #[inline(always)]
-    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize) {
+    fn keep<S: Simd>(&mut self, _s: S, first: usize, states: &[Lanes; 6], count: usize) {
         for (col, xj) in self.0.iter_mut().zip(states) {
             if let Some(whole) = col[first..].first_chunk_mut::<CHAINS>()
                 && count == CHAINS
@@ -231,7 +231,7 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: Keep>(s: S, op: Run<'_, R, F>) -> Accepta
                 for (xj, state_j) in x.iter_mut().zip(&state.x) {
                     *xj = lanes(s, state_j);
                 }
-                keep.keep(first, &x, CHAINS.min(kept - first));
+                keep.keep(s, first, &x, CHAINS.min(kept - first));
                 first += CHAINS;
             }
         }

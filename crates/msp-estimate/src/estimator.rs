@@ -81,7 +81,7 @@ pub struct Estimator {
     /// The particles of the last update, coordinate-major (the loops over particles run on
     /// this layout).
     particles: Particles,
-    /// The whitened draws `u` of the last update (`z = mu + L u`).
+    /// The whitened states `u` of the last HMC update (`z = mu + L u`; exact draws need none).
     normals: Particles,
     /// The particles as feature vectors, built from `particles` on the first call of
     /// [`Estimator::particles`] after an update (or for a user likelihood).

@@ -376,9 +376,9 @@ pub fn draw<R: Rng + ?Sized>(
     }
 }
 
-/// [`draw`] into the estimator's coordinate-major particles `z` (`u` holds the whitened
-/// draws): the same random words in the same order and the same operations, so the same
-/// particles bit for bit.
+/// [`draw`] into the estimator's coordinate-major particles `z` (HMC's whitened states go
+/// through `u`; exact draws are mapped a block at a time and need no `u`): the same random
+/// words in the same order and the same operations, so the same particles bit for bit.
 pub(crate) fn draw_soa<R: Rng + ?Sized>(
     simd: crate::soa::Dispatch,
     mean: &SVector<f64, 6>,
@@ -388,19 +388,19 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
     u: &mut crate::soa::Particles,
     z: &mut crate::soa::Particles,
 ) -> Option<f64> {
-    let rate = match config.kind {
+    match config.kind {
         SamplerKind::Exact => {
-            crate::soa::fill_normals(rng, u);
+            crate::soa::draw_exact(simd, mean, lower, rng, z);
             None
         }
         SamplerKind::Hmc => {
             let n = u.len();
             let cols = crate::chains::Columns(u.columns_mut());
-            crate::chains::run(simd, config, rng, n, cols).rate()
+            let rate = crate::chains::run(simd, config, rng, n, cols).rate();
+            crate::soa::map_lower(simd, mean, lower, u, z);
+            rate
         }
-    };
-    crate::soa::map_lower(simd, mean, lower, u, z);
-    rate
+    }
 }
 
 #[cfg(test)]

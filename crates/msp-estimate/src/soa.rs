@@ -101,32 +101,70 @@ impl Particles {
     }
 }
 
-/// `u ~ N(0, I)` for every particle into `u` (coordinate-major, as [`Particles`]), drawing
-/// from `rng` in exactly the order of [`crate::sampling::draw_exact`]: per block of
-/// [`PAIRS_PER_BLOCK`] particles their three words each by one `fill_bytes`, then what the
-/// block's rare slow paths take.
-pub(crate) fn fill_normals<R: Rng + ?Sized>(rng: &mut R, u: &mut Particles) {
-    let n = u.len();
-    let [u0, u1, u2, u3, u4, u5] = u.columns_mut();
-    let t = crate::normal::tables();
-    let mut buffer = [[0u8; 8]; 3 * PAIRS_PER_BLOCK];
-    let mut start = 0;
-    while start < n {
-        let len = PAIRS_PER_BLOCK.min(n - start);
-        let words = draw_words(rng, &mut buffer, 3 * len);
-        let (words, _) = words.as_chunks::<3>();
-        for (k, w) in (start..start + len).zip(words) {
-            (u0[k], u1[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[0]), rng);
-            (u2[k], u3[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[1]), rng);
-            (u4[k], u5[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[2]), rng);
+/// Exact draws `z = mu + L u`, `u ~ N(0, I)`, for every particle of `z`, drawing from `rng`
+/// in exactly the order of [`crate::sampling::draw_exact`]: per block of [`PAIRS_PER_BLOCK`]
+/// particles their three words each by one `fill_bytes`, then what the block's rare slow
+/// paths take; each block is mapped (the operations of [`crate::sampling::affine_lower`],
+/// `z_i = mu_i + L_i0 u_0 + ... + L_ii u_i` summed left to right, the lower triangle of
+/// `lower` read) while its normals are in the cache, so that they never go through memory.
+pub(crate) fn draw_exact<R: Rng + ?Sized>(
+    simd: Dispatch,
+    mean: &Vector6<f64>,
+    lower: &Matrix6<f64>,
+    rng: &mut R,
+    z: &mut Particles,
+) {
+    simd.run(DrawExact {
+        mean,
+        lower,
+        rng,
+        z,
+    });
+}
+
+struct DrawExact<'a, R: ?Sized> {
+    mean: &'a Vector6<f64>,
+    lower: &'a Matrix6<f64>,
+    rng: &'a mut R,
+    z: &'a mut Particles,
+}
+
+impl<R: Rng + ?Sized> WithSimd for DrawExact<'_, R> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, s: S) {
+        let Self {
+            mean,
+            lower,
+            rng,
+            z,
+        } = self;
+        let n = z.len();
+        let mut z = z.columns_mut();
+        let t = crate::normal::tables();
+        let mut buffer = [[0u8; 8]; 3 * PAIRS_PER_BLOCK];
+        let mut u = [[0.0; PAIRS_PER_BLOCK]; 6];
+        let mut start = 0;
+        while start < n {
+            let len = PAIRS_PER_BLOCK.min(n - start);
+            let words = draw_words(rng, &mut buffer, 3 * len);
+            let (words, _) = words.as_chunks::<3>();
+            let [u0, u1, u2, u3, u4, u5] = &mut u;
+            for (k, w) in words.iter().enumerate() {
+                (u0[k], u1[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[0]), rng);
+                (u2[k], u3[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[1]), rng);
+                (u4[k], u5[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[2]), rng);
+            }
+            let block = u.each_ref().map(|c| &c[..len]);
+            map_block(s, mean, lower, block, &mut z, start);
+            start += len;
         }
-        start += len;
     }
 }
 
-/// `z = mu + L u` for every particle (the lower triangle of `lower`; the upper is not read),
-/// with the operations of [`crate::sampling::affine_lower`]: `z_i = mu_i + L_i0 u_0 + ... +
-/// L_ii u_i`, summed left to right.
+/// `z = mu + L u` for every particle (the whitened `u` coordinate-major, as [`Particles`]),
+/// by [`map_block`].
 pub(crate) fn map_lower(
     simd: Dispatch,
     mean: &Vector6<f64>,
@@ -134,50 +172,67 @@ pub(crate) fn map_lower(
     u: &Particles,
     z: &mut Particles,
 ) {
+    struct MapLower<'a> {
+        mean: &'a Vector6<f64>,
+        lower: &'a Matrix6<f64>,
+        u: &'a Particles,
+        z: &'a mut Particles,
+    }
+    impl WithSimd for MapLower<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: Simd>(self, s: S) {
+            map_block(
+                s,
+                self.mean,
+                self.lower,
+                self.u.columns(),
+                &mut self.z.columns_mut(),
+                0,
+            );
+        }
+    }
     simd.run(MapLower { mean, lower, u, z });
 }
 
-struct MapLower<'a> {
-    mean: &'a Vector6<f64>,
-    lower: &'a Matrix6<f64>,
-    u: &'a Particles,
-    z: &'a mut Particles,
-}
-
-impl WithSimd for MapLower<'_> {
-    type Output = ();
-
-    #[inline(always)]
-    fn with_simd<S: Simd>(self, s: S) {
-        let n = self.u.len();
-        let u = self.u.columns();
-        let split = u.map(|c| S::as_simd_f64s(&c[..n]));
-        let (u_head, u_tail) = (split.map(|c| c.0), split.map(|c| c.1));
-        let [z0, z1, z2, z3, z4, z5] = self.z.columns_mut();
-        let (z0h, z0t) = S::as_mut_simd_f64s(&mut z0[..n]);
-        let (z1h, z1t) = S::as_mut_simd_f64s(&mut z1[..n]);
-        let (z2h, z2t) = S::as_mut_simd_f64s(&mut z2[..n]);
-        let (z3h, z3t) = S::as_mut_simd_f64s(&mut z3[..n]);
-        let (z4h, z4t) = S::as_mut_simd_f64s(&mut z4[..n]);
-        let (z5h, z5t) = S::as_mut_simd_f64s(&mut z5[..n]);
-        let (mean, lower) = (self.mean, self.lower);
-        for k in 0..z0h.len() {
-            let v: [S::f64s; 6] = core::array::from_fn(|j| u_head[j][k]);
-            let z = map_lanes(s, mean, lower, v);
-            (z0h[k], z1h[k], z2h[k], z3h[k], z4h[k], z5h[k]) = (z[0], z[1], z[2], z[3], z[4], z[5]);
-        }
-        let scalar = pulp::Scalar::new();
-        for k in 0..z0t.len() {
-            let v: [f64; 6] = core::array::from_fn(|j| u_tail[j][k]);
-            let z = map_lanes(scalar, mean, lower, v);
-            (z0t[k], z1t[k], z2t[k], z3t[k], z4t[k], z5t[k]) = (z[0], z[1], z[2], z[3], z[4], z[5]);
-        }
+/// `z = mu + L u` for the particles `start ..` of the columns `z`, `u` one column per
+/// coordinate: whole vectors of `S`, then the remainder one particle at a time with the same
+/// lane function ([`map_lanes`]).
+#[inline(always)]
+pub(crate) fn map_block<S: Simd>(
+    s: S,
+    mean: &Vector6<f64>,
+    lower: &Matrix6<f64>,
+    u: [&[f64]; 6],
+    z: &mut [&mut [f64]; 6],
+    start: usize,
+) {
+    let len = u[0].len();
+    let split = u.map(|c| S::as_simd_f64s(&c[..len]));
+    let (u_head, u_tail) = (split.map(|c| c.0), split.map(|c| c.1));
+    let [z0, z1, z2, z3, z4, z5] = z;
+    let (z0h, z0t) = S::as_mut_simd_f64s(&mut z0[start..start + len]);
+    let (z1h, z1t) = S::as_mut_simd_f64s(&mut z1[start..start + len]);
+    let (z2h, z2t) = S::as_mut_simd_f64s(&mut z2[start..start + len]);
+    let (z3h, z3t) = S::as_mut_simd_f64s(&mut z3[start..start + len]);
+    let (z4h, z4t) = S::as_mut_simd_f64s(&mut z4[start..start + len]);
+    let (z5h, z5t) = S::as_mut_simd_f64s(&mut z5[start..start + len]);
+    for k in 0..z0h.len() {
+        let v: [S::f64s; 6] = core::array::from_fn(|j| u_head[j][k]);
+        let z = map_lanes(s, mean, lower, v);
+        (z0h[k], z1h[k], z2h[k], z3h[k], z4h[k], z5h[k]) = (z[0], z[1], z[2], z[3], z[4], z[5]);
+    }
+    let scalar = pulp::Scalar::new();
+    for k in 0..z0t.len() {
+        let v: [f64; 6] = core::array::from_fn(|j| u_tail[j][k]);
+        let z = map_lanes(scalar, mean, lower, v);
+        (z0t[k], z1t[k], z2t[k], z3t[k], z4t[k], z5t[k]) = (z[0], z[1], z[2], z[3], z[4], z[5]);
     }
 }
 
-/// [`map_lower`] on one vector of particles.
+/// `z = mu + L u` on one vector of particles.
 #[inline(always)]
-fn map_lanes<S: Simd>(
+pub(crate) fn map_lanes<S: Simd>(
     s: S,
     mean: &Vector6<f64>,
     lower: &Matrix6<f64>,
