@@ -510,7 +510,17 @@ impl WithSimd for ExpWeights<'_> {
         let (l_head, l_tail) = S::as_simd_f64s(self.log_weights);
         let (w_head, w_tail) = S::as_mut_simd_f64s(&mut self.weights[..n]);
         let max = s.splat_f64s(self.max_log_weight);
-        for (w, &l) in w_head.iter_mut().zip(l_head) {
+        // Two vectors at a time: the exponential's Horner chain is long, and two independent
+        // chains in one iteration keep the processor busy while each waits.
+        let (w_pairs, w_rest) = w_head.as_chunks_mut::<2>();
+        let (l_pairs, l_rest) = l_head.as_chunks::<2>();
+        for (w, l) in w_pairs.iter_mut().zip(l_pairs) {
+            let d0 = s.sub_f64s(l[0], max);
+            let d1 = s.sub_f64s(l[1], max);
+            let (e0, e1) = weight_lanes2(s, d0, d1);
+            *w = [e0, e1];
+        }
+        for (w, &l) in w_rest.iter_mut().zip(l_rest) {
             *w = weight_lanes(s, s.sub_f64s(l, max));
         }
         let scalar = pulp::Scalar::new();
@@ -528,6 +538,20 @@ pub(crate) fn weight_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
     s.select_f64s(keep, exp_lanes(s, d), s.splat_f64s(0.0))
 }
 
+/// [`weight_lanes`] of two vectors, their operations interleaved.
+#[inline(always)]
+fn weight_lanes2<S: Simd>(s: S, d0: S::f64s, d1: S::f64s) -> (S::f64s, S::f64s) {
+    let threshold = s.splat_f64s(crate::weights::NEGLIGIBLE_LOG_RATIO);
+    let keep0 = s.greater_than_f64s(d0, threshold);
+    let keep1 = s.greater_than_f64s(d1, threshold);
+    let [e0, e1] = exp_lanes_n(s, [d0, d1]);
+    let zero = s.splat_f64s(0.0);
+    (
+        s.select_f64s(keep0, e0, zero),
+        s.select_f64s(keep1, e1, zero),
+    )
+}
+
 /// `exp(d)` on `[-37, 0]` (the normalised log-weights), lane by lane, the same operations on
 /// every instruction set: `d = k ln 2 + r` with `k = round(d / ln 2)` (by adding and
 /// subtracting `1.5 * 2^52`) and Cody and Waite's two-part `ln 2`, `exp(r)` by its Taylor
@@ -536,6 +560,13 @@ pub(crate) fn weight_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
 /// (tested against libm); `exp(0) = 1` exactly. Outside `[-37, 0]` the result is unspecified.
 #[inline(always)]
 pub(crate) fn exp_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
+    let [e] = exp_lanes_n(s, [d]);
+    e
+}
+
+/// [`exp_lanes`] of `N` vectors, step by step across them (the same operations on each).
+#[inline(always)]
+fn exp_lanes_n<S: Simd, const N: usize>(s: S, d: [S::f64s; N]) -> [S::f64s; N] {
     /// `1.5 * 2^52`: adding it rounds to an integer in the low mantissa bits.
     const MAGIC: f64 = 6_755_399_441_055_744.0;
     /// `ln 2` in two parts; the first has 10 trailing zero bits, so `k * LN2_HI` is exact.
@@ -556,29 +587,43 @@ pub(crate) fn exp_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
         1.0 / 6.0,
         0.5,
     ];
-    let t = s.add_f64s(
-        s.mul_f64s(d, s.splat_f64s(core::f64::consts::LOG2_E)),
-        s.splat_f64s(MAGIC),
-    );
-    let k = s.sub_f64s(t, s.splat_f64s(MAGIC));
-    let r = s.sub_f64s(
-        s.sub_f64s(d, s.mul_f64s(k, s.splat_f64s(LN2_HI))),
-        s.mul_f64s(k, s.splat_f64s(LN2_LO)),
-    );
-    let mut p = s.splat_f64s(INV_FACTORIAL[0]);
+    let mut t = d;
+    let mut r = d;
+    let mut p = d;
+    for i in 0..N {
+        t[i] = s.add_f64s(
+            s.mul_f64s(d[i], s.splat_f64s(core::f64::consts::LOG2_E)),
+            s.splat_f64s(MAGIC),
+        );
+        let k = s.sub_f64s(t[i], s.splat_f64s(MAGIC));
+        r[i] = s.sub_f64s(
+            s.sub_f64s(d[i], s.mul_f64s(k, s.splat_f64s(LN2_HI))),
+            s.mul_f64s(k, s.splat_f64s(LN2_LO)),
+        );
+        p[i] = s.splat_f64s(INV_FACTORIAL[0]);
+    }
     for &c in &INV_FACTORIAL[1..] {
-        p = s.add_f64s(s.mul_f64s(p, r), s.splat_f64s(c));
+        for i in 0..N {
+            p[i] = s.add_f64s(s.mul_f64s(p[i], r[i]), s.splat_f64s(c));
+        }
     }
     let one = s.splat_f64s(1.0);
-    p = s.add_f64s(s.mul_f64s(p, r), one);
-    p = s.add_f64s(s.mul_f64s(p, r), one);
-    // 2^k: (k + 1023) << 52, with k the integer in t's low bits (wrapping arithmetic).
-    let k_bits = s.sub_u64s(s.transmute_u64s_f64s(t), s.splat_u64s(MAGIC.to_bits()));
-    let scale = s.mul_u64s(
-        s.add_u64s(k_bits, s.splat_u64s(1023)),
-        s.splat_u64s(1 << 52),
-    );
-    s.mul_f64s(p, s.transmute_f64s_u64s(scale))
+    for _ in 0..2 {
+        for i in 0..N {
+            p[i] = s.add_f64s(s.mul_f64s(p[i], r[i]), one);
+        }
+    }
+    let mut out = d;
+    for i in 0..N {
+        // 2^k: (k + 1023) << 52, with k the integer in t's low bits (wrapping arithmetic).
+        let k_bits = s.sub_u64s(s.transmute_u64s_f64s(t[i]), s.splat_u64s(MAGIC.to_bits()));
+        let scale = s.mul_u64s(
+            s.add_u64s(k_bits, s.splat_u64s(1023)),
+            s.splat_u64s(1 << 52),
+        );
+        out[i] = s.mul_f64s(p[i], s.transmute_f64s_u64s(scale));
+    }
+    out
 }
 
 /// The sums of the refit, as [`crate::refit::normalise_and_refit`] forms them: pass 1 the sum
