@@ -653,12 +653,20 @@ mod tests {
         )
         .unwrap();
         let mut cases = 0;
-        for kind in [SamplerKind::Exact, SamplerKind::Hmc] {
+        // 333 particles: 84 blocks of the refit's four (an even count, every pair of blocks
+        // together), a vector remainder, 5 blocks of 64 exact draws and 13 more; 337: 85
+        // blocks (the last one alone).
+        for (kind, count) in [
+            (SamplerKind::Exact, 333),
+            (SamplerKind::Hmc, 333),
+            (SamplerKind::Exact, 337),
+            (SamplerKind::Hmc, 337),
+        ] {
             for model in [PositionModel::SumOfDistances, PositionModel::Perpendicular] {
                 for integration in [Integration::Weighted, Integration::Product] {
                     for (i, m) in measurements().iter().enumerate() {
                         let mut config = EstimatorConfig {
-                            particles: 333,
+                            particles: count,
                             integration,
                             ..EstimatorConfig::default()
                         };
@@ -679,7 +687,8 @@ mod tests {
                         let mut rng_ref = Xoshiro256PlusPlus::seed_from_u64(seed);
                         let (want, particles, weights) =
                             reference_update(&mut old, &prior, m, &mut rng_ref);
-                        let what = format!("{kind:?} {model:?} {integration:?} measurement {i}");
+                        let what =
+                            format!("{kind:?} {count} {model:?} {integration:?} measurement {i}");
                         // The baseline path, one particle at a time, gives the same bits.
                         let mut baseline = Estimator::new(config).unwrap();
                         baseline.simd = soa::Dispatch::scalar();
@@ -698,6 +707,6 @@ mod tests {
                 }
             }
         }
-        assert_eq!(cases, 2 * 2 * 2 * 11);
+        assert_eq!(cases, 4 * 2 * 2 * 11);
     }
 }

@@ -696,6 +696,52 @@ fn reduce_block<S: Simd>(_s: S, acc: &Block<S>) -> f64 {
     crate::refit::combine_lanes(lanes)
 }
 
+/// Block `b` of pass 2 of [`refit_sums_in`]: the normalised weights `w = e / sum` (stored
+/// back, and summed into `sum w^2` and `max w`) and the deviations `d = z - mean`, 0 where the
+/// weight is not positive (so that a zero weight adds exactly 0).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn prepare_block<S: Simd>(
+    s: S,
+    b: usize,
+    weights: &mut [f64],
+    cols: &[&[f64]; 6],
+    inv_v: S::f64s,
+    mean_v: &[S::f64s; 6],
+    acc_sq: &mut Block<S>,
+    acc_max: &mut Block<S>,
+) -> (Block<S>, [Block<S>; 6]) {
+    let g = LANES / S::F64_LANES;
+    let n = weights.len();
+    let zero = s.splat_f64s(0.0);
+    let mut w = load_block(s, weights, b);
+    let mut positive = [s.greater_than_f64s(zero, zero); LANES];
+    for v in 0..g {
+        positive[v] = s.greater_than_f64s(w[v], zero);
+        w[v] = s.mul_f64s(w[v], inv_v);
+        acc_sq[v] = s.add_f64s(acc_sq[v], s.mul_f64s(w[v], w[v]));
+        acc_max[v] = s.select_f64s(s.greater_than_f64s(w[v], acc_max[v]), w[v], acc_max[v]);
+    }
+    let start = b * LANES;
+    if start + LANES <= n {
+        let (out, _) = S::as_mut_simd_f64s(&mut weights[start..start + LANES]);
+        out.copy_from_slice(&w[..g]);
+    } else {
+        let mut lanes = [0.0; LANES];
+        let (out, _) = S::as_mut_simd_f64s(&mut lanes);
+        out.copy_from_slice(&w[..g]);
+        weights[start..].copy_from_slice(&lanes[..n - start]);
+    }
+    let mut d = [[zero; LANES]; 6];
+    for (j, dj) in d.iter_mut().enumerate() {
+        let zj = load_block(s, cols[j], b);
+        for v in 0..g {
+            dj[v] = s.select_f64s(positive[v], s.sub_f64s(zj[v], mean_v[j]), zero);
+        }
+    }
+    (w, d)
+}
+
 /// The refit's sums over every particle, [`LANES`] at a time: particle `k` in partial sum
 /// `k % LANES` (a zero weight adds exactly nothing, so this is the order of
 /// [`crate::refit::normalise_and_refit`] over its positive weights), the partial sums combined
@@ -742,48 +788,65 @@ fn refit_sums_in<S: Simd>(s: S, z: &Particles, weights: &mut [f64]) -> RefitSums
     let mut acc_sq = [zero; LANES];
     let mut acc_max = [zero; LANES];
     let mut acc_cov = [[[zero; LANES]; 6]; 6];
-    for b in 0..blocks {
-        let mut w = load_block(s, weights, b);
-        let mut positive = [s.greater_than_f64s(zero, zero); LANES];
+    // (A macro, not a closure: a closure in a dispatched loop may be compiled out of line,
+    // without the loop's instruction set.)
+    macro_rules! prepare {
+        ($b:expr) => {
+            prepare_block(
+                s,
+                $b,
+                weights,
+                &cols,
+                inv_v,
+                &mean_v,
+                &mut acc_sq,
+                &mut acc_max,
+            )
+        };
+    }
+    // The 21 products of the lower triangle, written out so that every accumulator has a
+    // constant place; two blocks at a time where there are two (each accumulator loaded and
+    // stored once for both, its two additions in block order, as one block at a time would
+    // do them).
+    macro_rules! one {
+        ($v:ident, $w:ident, $d:ident; $j:literal: $($i:literal)*) => {{
+            let wd = s.mul_f64s($w[$v], $d[$j][$v]);
+            $(acc_cov[$j][$i][$v] = s.add_f64s(acc_cov[$j][$i][$v], s.mul_f64s(wd, $d[$i][$v]));)*
+        }};
+    }
+    macro_rules! two {
+        ($v:ident, $w0:ident, $d0:ident, $w1:ident, $d1:ident; $j:literal: $($i:literal)*) => {{
+            let wd0 = s.mul_f64s($w0[$v], $d0[$j][$v]);
+            let wd1 = s.mul_f64s($w1[$v], $d1[$j][$v]);
+            $(
+                let acc = s.add_f64s(acc_cov[$j][$i][$v], s.mul_f64s(wd0, $d0[$i][$v]));
+                acc_cov[$j][$i][$v] = s.add_f64s(acc, s.mul_f64s(wd1, $d1[$i][$v]));
+            )*
+        }};
+    }
+    let mut b = 0;
+    while b + 1 < blocks {
+        let (w0, d0) = prepare!(b);
+        let (w1, d1) = prepare!(b + 1);
         for v in 0..g {
-            positive[v] = s.greater_than_f64s(w[v], zero);
-            w[v] = s.mul_f64s(w[v], inv_v);
-            acc_sq[v] = s.add_f64s(acc_sq[v], s.mul_f64s(w[v], w[v]));
-            acc_max[v] = s.select_f64s(s.greater_than_f64s(w[v], acc_max[v]), w[v], acc_max[v]);
+            two!(v, w0, d0, w1, d1; 0: 0 1 2 3 4 5);
+            two!(v, w0, d0, w1, d1; 1: 1 2 3 4 5);
+            two!(v, w0, d0, w1, d1; 2: 2 3 4 5);
+            two!(v, w0, d0, w1, d1; 3: 3 4 5);
+            two!(v, w0, d0, w1, d1; 4: 4 5);
+            two!(v, w0, d0, w1, d1; 5: 5);
         }
-        let start = b * LANES;
-        if start + LANES <= n {
-            let (out, _) = S::as_mut_simd_f64s(&mut weights[start..start + LANES]);
-            out.copy_from_slice(&w[..g]);
-        } else {
-            let mut lanes = [0.0; LANES];
-            let (out, _) = S::as_mut_simd_f64s(&mut lanes);
-            out.copy_from_slice(&w[..g]);
-            weights[start..].copy_from_slice(&lanes[..n - start]);
-        }
-        // d = z - mean where the weight is positive, else 0 (so a zero weight adds 0).
-        let mut d = [[zero; LANES]; 6];
-        for (j, dj) in d.iter_mut().enumerate() {
-            let zj = load_block(s, cols[j], b);
-            for v in 0..g {
-                dj[v] = s.select_f64s(positive[v], s.sub_f64s(zj[v], mean_v[j]), zero);
-            }
-        }
+        b += 2;
+    }
+    if b < blocks {
+        let (w0, d0) = prepare!(b);
         for v in 0..g {
-            // The 21 products of the lower triangle, written out so that every accumulator
-            // has a constant place.
-            macro_rules! column {
-                ($j:literal: $($i:literal)*) => {{
-                    let wd = s.mul_f64s(w[v], d[$j][v]);
-                    $(acc_cov[$j][$i][v] = s.add_f64s(acc_cov[$j][$i][v], s.mul_f64s(wd, d[$i][v]));)*
-                }};
-            }
-            column!(0: 0 1 2 3 4 5);
-            column!(1: 1 2 3 4 5);
-            column!(2: 2 3 4 5);
-            column!(3: 3 4 5);
-            column!(4: 4 5);
-            column!(5: 5);
+            one!(v, w0, d0; 0: 0 1 2 3 4 5);
+            one!(v, w0, d0; 1: 1 2 3 4 5);
+            one!(v, w0, d0; 2: 2 3 4 5);
+            one!(v, w0, d0; 3: 3 4 5);
+            one!(v, w0, d0; 4: 4 5);
+            one!(v, w0, d0; 5: 5);
         }
     }
     let sum_sq = reduce_block(s, &acc_sq);
