@@ -42,10 +42,14 @@ struct Layer {
     /// `x[i] 2^-22` (exact: a power of two), the layer width per step of the signed integer
     /// uniform of [`ZigguratNormal::fast`], with the layers' edges `x` of [`edges`].
     step: f64,
-    /// The fast path's edge as an integer: `|k| < edge` exactly when the abscissa `k step`
-    /// (rounded) lies inside `x[i+1]`, the rounded product being monotone in `|k|`. The
-    /// branch then waits on one load and an integer compare, not on the product.
-    edge: u32,
+    /// The fast path's edge as an integer range of the odd `k' = 2 m + 1 = k + 2^22`:
+    /// `|k| < edge` (exactly when the abscissa `k step`, rounded, lies inside `x[i+1]`, the
+    /// rounded product being monotone in `|k|`) is `k' - low < span` in wrapping unsigned
+    /// arithmetic, with `low = 2^22 - edge + 1` and `span = 2 edge - 1` (both 0 for
+    /// `edge = 0`). The branch then waits on one load, a subtraction and a compare, not on the
+    /// product or an absolute value.
+    low: u32,
+    span: u32,
 }
 
 pub(crate) struct Tables {
@@ -96,10 +100,13 @@ pub(crate) fn tables() -> &'static Tables {
         }
         let layers = core::array::from_fn(|i| {
             let step = x[i] * (1.0 / f64::from(1u32 << UNIFORM_BITS));
-            Layer {
-                step,
-                edge: integer_edge(step, x[i + 1]),
-            }
+            let edge = integer_edge(step, x[i + 1]);
+            let (low, span) = if edge == 0 {
+                (0, 0)
+            } else {
+                ((1 << UNIFORM_BITS) - edge + 1, 2 * edge - 1)
+            };
+            Layer { step, low, span }
         });
         Tables { layers, f }
     })
@@ -120,11 +127,11 @@ impl ZigguratNormal {
         // on the grid so that it is exactly symmetric: u = k 2^-22 with the odd integer
         // k = 2 m + 1 - 2^22, so x = u x[i] = k (x[i] 2^-22), the exact product rounded once
         // either way (`step` is exact), in three integer operations and one product.
-        let k = ((bits >> (LAYER_BITS - 1)) | 1) as i32 - (1 << UNIFORM_BITS);
+        let odd = (bits >> (LAYER_BITS - 1)) | 1;
         let layer = t.layers[i];
-        let x = f64::from(k) * layer.step;
-        // |x| < x[i+1], decided on the integer (`edge`).
-        if k.unsigned_abs() < layer.edge {
+        let x = f64::from(odd as i32 - (1 << UNIFORM_BITS)) * layer.step;
+        // |x| < x[i+1], decided on the integer (`low`, `span`).
+        if odd.wrapping_sub(layer.low) < layer.span {
             Ok(x)
         } else {
             Err((i, x))
@@ -348,7 +355,10 @@ mod tests {
         // The grid index m whose |k| = |2 m + 1 - 2^22| is edge - 1, edge or edge + 1 (each
         // sign), where the decision turns.
         let around_edge = (0..1024u32).flat_map(|i| {
-            let e = i64::from(t.layers[i as usize].edge);
+            let layer = t.layers[i as usize];
+            // The edge the range stands for: span = 2 edge - 1 (0 for edge 0).
+            let e = i64::from(layer.span.div_ceil(2));
+            assert_eq!(layer.span, if e == 0 { 0 } else { 2 * e as u32 - 1 });
             [e - 1, e, e + 1]
                 .into_iter()
                 .flat_map(|a| [a, -a])
