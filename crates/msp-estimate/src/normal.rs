@@ -34,26 +34,26 @@ const V: f64 = 0.001_226_324_646_353_089_3;
 /// Pairs of draws per block of words of [`ZigguratNormal::fill`].
 pub const PAIRS_PER_BLOCK: usize = 64;
 
-/// One layer's fast-path data, together (16 bytes, aligned to 16) so that a draw touches one
-/// cache line.
+/// One layer's fast-path edge as an integer range of the odd `k' = 2 m + 1 = k + 2^22`:
+/// `|k| < edge` (exactly when the abscissa `k step`, rounded, lies inside `x[i+1]`, the
+/// rounded product being monotone in `|k|`) is `k' - low < span` in wrapping unsigned
+/// arithmetic, with `low = 2^22 - edge + 1` and `span = 2 edge - 1` (both 0 for `edge = 0`).
+/// The branch then waits on one load, a subtraction and a compare, not on the product or an
+/// absolute value. (8 bytes, as a step is, so that both tables are indexed by the layer
+/// without a shift.)
 #[derive(Debug, Clone, Copy, Default)]
-#[repr(align(16))]
-struct Layer {
-    /// `x[i] 2^-22` (exact: a power of two), the layer width per step of the signed integer
-    /// uniform of [`ZigguratNormal::fast`], with the layers' edges `x` of [`edges`].
-    step: f64,
-    /// The fast path's edge as an integer range of the odd `k' = 2 m + 1 = k + 2^22`:
-    /// `|k| < edge` (exactly when the abscissa `k step`, rounded, lies inside `x[i+1]`, the
-    /// rounded product being monotone in `|k|`) is `k' - low < span` in wrapping unsigned
-    /// arithmetic, with `low = 2^22 - edge + 1` and `span = 2 edge - 1` (both 0 for
-    /// `edge = 0`). The branch then waits on one load, a subtraction and a compare, not on the
-    /// product or an absolute value.
+#[repr(align(8))]
+struct Range {
     low: u32,
     span: u32,
 }
 
 pub(crate) struct Tables {
-    layers: [Layer; LAYERS],
+    /// `x[i] 2^-22` (exact: a power of two), the layer width per step of the signed integer
+    /// uniform of [`ZigguratNormal::fast`], with the layers' edges `x` of [`edges`].
+    steps: [f64; LAYERS],
+    /// The fast path's edges ([`Range`]).
+    ranges: [Range; LAYERS],
     /// `f(x[i])`.
     f: [f64; LAYERS + 1],
 }
@@ -98,17 +98,18 @@ pub(crate) fn tables() -> &'static Tables {
         for i in 0..=LAYERS {
             f[i] = pdf(x[i]);
         }
-        let layers = core::array::from_fn(|i| {
-            let step = x[i] * (1.0 / f64::from(1u32 << UNIFORM_BITS));
-            let edge = integer_edge(step, x[i + 1]);
+        let steps: [f64; LAYERS] =
+            core::array::from_fn(|i| x[i] * (1.0 / f64::from(1u32 << UNIFORM_BITS)));
+        let ranges = core::array::from_fn(|i| {
+            let edge = integer_edge(steps[i], x[i + 1]);
             let (low, span) = if edge == 0 {
                 (0, 0)
             } else {
                 ((1 << UNIFORM_BITS) - edge + 1, 2 * edge - 1)
             };
-            Layer { step, low, span }
+            Range { low, span }
         });
-        Tables { layers, f }
+        Tables { steps, ranges, f }
     })
 }
 
@@ -128,10 +129,10 @@ impl ZigguratNormal {
         // k = 2 m + 1 - 2^22, so x = u x[i] = k (x[i] 2^-22), the exact product rounded once
         // either way (`step` is exact), in three integer operations and one product.
         let odd = (bits >> (LAYER_BITS - 1)) | 1;
-        let layer = t.layers[i];
-        let x = f64::from(odd as i32 - (1 << UNIFORM_BITS)) * layer.step;
+        let x = f64::from(odd as i32 - (1 << UNIFORM_BITS)) * t.steps[i];
         // |x| < x[i+1], decided on the integer (`low`, `span`).
-        if odd.wrapping_sub(layer.low) < layer.span {
+        let range = t.ranges[i];
+        if odd.wrapping_sub(range.low) < range.span {
             Ok(x)
         } else {
             Err((i, x))
@@ -263,8 +264,8 @@ mod tests {
         let t = tables();
         let x = edges();
         // The step table is the edges scaled by 2^-24, exactly.
-        for (layer, edge) in t.layers.iter().zip(&x) {
-            assert_eq!(layer.step * 4_194_304.0, *edge);
+        for (step, edge) in t.steps.iter().zip(&x) {
+            assert_eq!(step * 4_194_304.0, *edge);
         }
         // Every layer has area V: x[i] (f(x[i+1]) - f(x[i])) = V.
         for (i, edge) in x.iter().enumerate().take(LAYERS - 1).skip(1) {
@@ -355,7 +356,7 @@ mod tests {
         // The grid index m whose |k| = |2 m + 1 - 2^22| is edge - 1, edge or edge + 1 (each
         // sign), where the decision turns.
         let around_edge = (0..1024u32).flat_map(|i| {
-            let layer = t.layers[i as usize];
+            let layer = t.ranges[i as usize];
             // The edge the range stands for: span = 2 edge - 1 (0 for edge 0).
             let e = i64::from(layer.span.div_ceil(2));
             assert_eq!(layer.span, if e == 0 { 0 } else { 2 * e as u32 - 1 });
