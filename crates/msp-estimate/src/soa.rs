@@ -510,8 +510,8 @@ impl WithSimd for ExpWeights<'_> {
         let (l_head, l_tail) = S::as_simd_f64s(self.log_weights);
         let (w_head, w_tail) = S::as_mut_simd_f64s(&mut self.weights[..n]);
         let max = s.splat_f64s(self.max_log_weight);
-        // Two vectors at a time: the exponential's Horner chain is long, and two independent
-        // chains in one iteration keep the processor busy while each waits.
+        // Two vectors at a time: two independent chains of the exponential's steps in one
+        // iteration keep the processor busy while each waits.
         let (w_pairs, w_rest) = w_head.as_chunks_mut::<2>();
         let (l_pairs, l_rest) = l_head.as_chunks::<2>();
         for (w, l) in w_pairs.iter_mut().zip(l_pairs) {
@@ -555,9 +555,11 @@ fn weight_lanes2<S: Simd>(s: S, d0: S::f64s, d1: S::f64s) -> (S::f64s, S::f64s) 
 /// `exp(d)` on `[-37, 0]` (the normalised log-weights), lane by lane, the same operations on
 /// every instruction set: `d = k ln 2 + r` with `k = round(d / ln 2)` (by adding and
 /// subtracting `1.5 * 2^52`) and Cody and Waite's two-part `ln 2`, `exp(r)` by its Taylor
-/// series to `r^13 / 13!` (for `|r| <= ln 2 / 2` the next term is below `5e-18`) in Horner's
-/// form, times `2^k` built in the exponent bits. Within 2 ulp of the correctly rounded value
-/// (tested against libm); `exp(0) = 1` exactly. Outside `[-37, 0]` the result is unspecified.
+/// series to `r^13 / 13!` (for `|r| <= ln 2 / 2` the next term is below `5e-18`) in Estrin's
+/// scheme (the pairs `c_k + c_{k+1} r`, then `r^2`, `r^4`, `r^8`: a quarter of Horner's
+/// dependent steps), times `2^k` built in the exponent bits. Within 2 ulp of the correctly
+/// rounded value (tested against libm); `exp(0) = 1` exactly. Outside `[-37, 0]` the result
+/// is unspecified.
 #[inline(always)]
 pub(crate) fn exp_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
     let [e] = exp_lanes_n(s, [d]);
@@ -572,23 +574,24 @@ fn exp_lanes_n<S: Simd, const N: usize>(s: S, d: [S::f64s; N]) -> [S::f64s; N] {
     /// `ln 2` in two parts; the first has 10 trailing zero bits, so `k * LN2_HI` is exact.
     const LN2_HI: f64 = 6.931_457_519_531_25e-1;
     const LN2_LO: f64 = 1.428_606_820_309_417_3e-6;
-    /// `1 / k!` for `k = 13` down to 2.
-    const INV_FACTORIAL: [f64; 12] = [
-        1.0 / 6_227_020_800.0,
-        1.0 / 479_001_600.0,
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
+    /// `c_k = 1 / k!` for `k = 0` to 13, the Taylor coefficients.
+    const C: [f64; 14] = [
+        1.0,
+        1.0,
         0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
     ];
     let mut t = d;
-    let mut r = d;
     let mut p = d;
     for i in 0..N {
         t[i] = s.add_f64s(
@@ -596,22 +599,27 @@ fn exp_lanes_n<S: Simd, const N: usize>(s: S, d: [S::f64s; N]) -> [S::f64s; N] {
             s.splat_f64s(MAGIC),
         );
         let k = s.sub_f64s(t[i], s.splat_f64s(MAGIC));
-        r[i] = s.sub_f64s(
+        let r = s.sub_f64s(
             s.sub_f64s(d[i], s.mul_f64s(k, s.splat_f64s(LN2_HI))),
             s.mul_f64s(k, s.splat_f64s(LN2_LO)),
         );
-        p[i] = s.splat_f64s(INV_FACTORIAL[0]);
-    }
-    for &c in &INV_FACTORIAL[1..] {
-        for i in 0..N {
-            p[i] = s.add_f64s(s.mul_f64s(p[i], r[i]), s.splat_f64s(c));
+        let r2 = s.mul_f64s(r, r);
+        let r4 = s.mul_f64s(r2, r2);
+        let r8 = s.mul_f64s(r4, r4);
+        // q[m] = c_{2m} + c_{2m+1} r.
+        let mut q = [r; 7];
+        for (m, qm) in q.iter_mut().enumerate() {
+            *qm = s.add_f64s(
+                s.splat_f64s(C[2 * m]),
+                s.mul_f64s(s.splat_f64s(C[2 * m + 1]), r),
+            );
         }
-    }
-    let one = s.splat_f64s(1.0);
-    for _ in 0..2 {
-        for i in 0..N {
-            p[i] = s.add_f64s(s.mul_f64s(p[i], r[i]), one);
-        }
+        let s0 = s.add_f64s(q[0], s.mul_f64s(q[1], r2));
+        let s1 = s.add_f64s(q[2], s.mul_f64s(q[3], r2));
+        let s2 = s.add_f64s(q[4], s.mul_f64s(q[5], r2));
+        let t0 = s.add_f64s(s0, s.mul_f64s(s1, r4));
+        let t1 = s.add_f64s(s2, s.mul_f64s(q[6], r4));
+        p[i] = s.add_f64s(t0, s.mul_f64s(t1, r8));
     }
     let mut out = d;
     for i in 0..N {
