@@ -10,13 +10,18 @@
 //!
 //! The random numbers come a block of [`STEPS_PER_BLOCK`] transitions at a time: the block's
 //! words by one `fill_bytes`, per transition and chain (chain by chain within a transition)
-//! three words of ziggurat momenta and one word whose low half jitters the step and whose
-//! high half is the Metropolis uniform `u`; the momenta's rare slow paths take further words
-//! as they arise. Everything that does not depend on the chains' states (the momenta's
-//! `|p|^2`, the trajectory's coefficients and `ln u`) is computed for the whole block first;
-//! the chains then advance through it, accepting where `ln u < H_0 - H_1`. `ln u` is the
-//! crate's own logarithm (`ln_lanes`, fdlibm's method, within 1 ulp), so every instruction
-//! set gives the same chains bit for bit (tested in `estimator.rs`).
+//! three words of ziggurat momenta and one word whose high half is the Metropolis uniform `u`
+//! and whose low half, in the block's first transition, jitters the chain's step for the
+//! whole block (the low halves of the block's other transitions are not used); the momenta's
+//! rare slow paths take further words as they arise. One jittered step per chain and block
+//! (since 2026-12-24; per transition before) is as valid a randomisation as one per
+//! transition (the step does not depend on the state) and keeps a chain from resonating with
+//! the target all the same, and the trajectory's coefficients are then
+//! computed once a block. Everything that does not depend on the chains' states (the
+//! trajectories, the momenta's `|p|^2` and `ln u`) is computed for the whole block first; the
+//! chains then advance through it, accepting where `ln u < H_0 - H_1`. `ln u` is the crate's
+//! own logarithm (`ln_lanes`, fdlibm's method, within 1 ulp), so every instruction set gives
+//! the same chains bit for bit (tested in `estimator.rs`).
 
 use pulp::{Simd, WithSimd};
 use rand::Rng;
@@ -30,7 +35,8 @@ use crate::soa::Dispatch;
 pub const CHAINS: usize = 4;
 /// Transitions of every chain per block of random numbers.
 pub const STEPS_PER_BLOCK: usize = 16;
-/// Random words per transition of one chain: three of momenta, one for the jitter and `u`.
+/// Random words per transition of one chain: three of momenta, one for `u` (and, in a block's
+/// first transition, the block's step).
 const WORDS_PER_STEP: usize = 4;
 
 /// One value per chain.
@@ -43,7 +49,19 @@ struct Ahead {
     p: [Lanes; 6],
     /// `|p|^2`.
     p_squared: Lanes,
-    /// The trajectory `x_1 = a x + b p`.
+    /// `ln u` of the Metropolis test.
+    ln_u: Lanes,
+    /// The jittered step's uniform in `(0, 1)` (the block's first transition's is the
+    /// block's), and `u` split as `m 2^k` with `m` in `[1, 2)` (scratch of the scalar pass).
+    unit: Lanes,
+    mantissa: Lanes,
+    exponent: Lanes,
+}
+
+/// Each chain's leapfrog trajectory through a block (one jittered step per chain and block).
+#[derive(Debug, Clone, Copy, Default)]
+struct Trajectory {
+    /// `x_1 = a x + b p`.
     a: Lanes,
     b: Lanes,
     /// `H_1 = (form_x |x|^2 + form_p |p|^2) / 2 + form_xp x.p` with `form_x = a^2 + c^2`,
@@ -51,13 +69,6 @@ struct Ahead {
     form_x: Lanes,
     form_p: Lanes,
     form_xp: Lanes,
-    /// `ln u` of the Metropolis test.
-    ln_u: Lanes,
-    /// The jittered step's uniform in `(0, 1)`, and `u` split as `m 2^k` with `m` in
-    /// `[1, 2)` (scratch of the scalar pass).
-    unit: Lanes,
-    mantissa: Lanes,
-    exponent: Lanes,
 }
 
 /// The chains' state after a run: the acceptance counts over the kept transitions.
@@ -210,12 +221,13 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: Keep>(s: S, op: Run<'_, R, F>) -> Accepta
             }
         }
         // The vector part of what does not depend on the states.
+        let trajectory = trajectory(s, config, &block[0].unit);
         for ahead in &mut block[..len] {
-            coefficients(s, config, ahead);
+            coefficients(s, ahead);
         }
         // The chains through the block.
         for ahead in &block[..len] {
-            advance(s, ahead, &mut state);
+            advance(s, ahead, &trajectory, &mut state);
             done += 1;
             if done <= burn_in {
                 if done == burn_in {
@@ -274,23 +286,19 @@ fn split_uniform(b: u32) -> (f64, f64) {
     (m, f64::from(e) - 33.0)
 }
 
-/// The block's `|p|^2`, trajectory coefficients and `ln u`, lane by lane.
+/// Each chain's trajectory through a block from its step's uniform `unit`: the jittered step
+/// `e = size (1 + jitter (2 unit - 1))`, then [`crate::sampling::standard_leapfrog_map`]'s
+/// coefficients at `e` and the quadratic forms of `H_1`, lane by lane.
 #[inline(always)]
-fn coefficients<S: Simd>(s: S, config: &HmcConfig, ahead: &mut Ahead) {
+fn trajectory<S: Simd>(s: S, config: &HmcConfig, units: &Lanes) -> Trajectory {
     let g = CHAINS / S::F64_LANES;
     let half = s.splat_f64s(0.5);
     let one = s.splat_f64s(1.0);
     let jitter = s.splat_f64s(config.step_jitter());
     let size = s.splat_f64s(config.step_size());
+    let mut out = Trajectory::default();
     for v in 0..g {
-        let mut p2 = s.splat_f64s(0.0);
-        for pj in &ahead.p {
-            let p = load::<S>(pj)[v];
-            p2 = s.add_f64s(p2, s.mul_f64s(p, p));
-        }
-        load_mut::<S>(&mut ahead.p_squared)[v] = p2;
-        // e = size (1 + jitter (2 unit - 1)), then standard_leapfrog_map(e, steps).
-        let unit = load::<S>(&ahead.unit)[v];
+        let unit = load::<S>(units)[v];
         let j = s.mul_f64s(jitter, s.sub_f64s(s.add_f64s(unit, unit), one));
         let e = s.mul_f64s(size, s.add_f64s(one, j));
         let e2 = s.mul_f64s(e, e);
@@ -309,11 +317,28 @@ fn coefficients<S: Simd>(s: S, config: &HmcConfig, ahead: &mut Ahead) {
             s.mul_f64s(last, gamma),
             diagonal,
         );
-        load_mut::<S>(&mut ahead.a)[v] = a;
-        load_mut::<S>(&mut ahead.b)[v] = b;
-        load_mut::<S>(&mut ahead.form_x)[v] = s.add_f64s(s.mul_f64s(a, a), s.mul_f64s(c, c));
-        load_mut::<S>(&mut ahead.form_p)[v] = s.add_f64s(s.mul_f64s(b, b), s.mul_f64s(d, d));
-        load_mut::<S>(&mut ahead.form_xp)[v] = s.add_f64s(s.mul_f64s(a, b), s.mul_f64s(c, d));
+        load_mut::<S>(&mut out.a)[v] = a;
+        load_mut::<S>(&mut out.b)[v] = b;
+        load_mut::<S>(&mut out.form_x)[v] = s.add_f64s(s.mul_f64s(a, a), s.mul_f64s(c, c));
+        load_mut::<S>(&mut out.form_p)[v] = s.add_f64s(s.mul_f64s(b, b), s.mul_f64s(d, d));
+        load_mut::<S>(&mut out.form_xp)[v] = s.add_f64s(s.mul_f64s(a, b), s.mul_f64s(c, d));
+    }
+    out
+}
+
+/// A transition's `|p|^2` and `ln u`, lane by lane.
+#[inline(always)]
+fn coefficients<S: Simd>(s: S, ahead: &mut Ahead) {
+    let g = CHAINS / S::F64_LANES;
+    let half = s.splat_f64s(0.5);
+    let one = s.splat_f64s(1.0);
+    for v in 0..g {
+        let mut p2 = s.splat_f64s(0.0);
+        for pj in &ahead.p {
+            let p = load::<S>(pj)[v];
+            p2 = s.add_f64s(p2, s.mul_f64s(p, p));
+        }
+        load_mut::<S>(&mut ahead.p_squared)[v] = p2;
         // u = m 2^k with m in [sqrt(1/2), sqrt(2)).
         let m = load::<S>(&ahead.mantissa)[v];
         let k = load::<S>(&ahead.exponent)[v];
@@ -380,14 +405,14 @@ pub(crate) fn ln_lanes<S: Simd>(s: S, m: S::f64s, k: S::f64s) -> S::f64s {
 /// One transition of every chain: `H_0 = (|x|^2 + |p|^2) / 2`, `H_1` by the quadratic form,
 /// accept where `ln u < H_0 - H_1` and `H_1` is finite (so never on NaN).
 #[inline(always)]
-fn advance<S: Simd>(s: S, r: &Ahead, state: &mut State<S>) {
+fn advance<S: Simd>(s: S, r: &Ahead, t: &Trajectory, state: &mut State<S>) {
     let g = CHAINS / S::F64_LANES;
     let half = s.splat_f64s(0.5);
     for v in 0..g {
         let n2 = state.norm_squared[v];
         let p2 = load::<S>(&r.p_squared)[v];
-        let a = load::<S>(&r.a)[v];
-        let b = load::<S>(&r.b)[v];
+        let a = load::<S>(&t.a)[v];
+        let b = load::<S>(&t.b)[v];
         let mut xp = s.splat_f64s(0.0);
         let mut x1 = [s.splat_f64s(0.0); 6];
         let mut n2_new = s.splat_f64s(0.0);
@@ -402,11 +427,11 @@ fn advance<S: Simd>(s: S, r: &Ahead, state: &mut State<S>) {
             s.mul_f64s(
                 half,
                 s.add_f64s(
-                    s.mul_f64s(load::<S>(&r.form_x)[v], n2),
-                    s.mul_f64s(load::<S>(&r.form_p)[v], p2),
+                    s.mul_f64s(load::<S>(&t.form_x)[v], n2),
+                    s.mul_f64s(load::<S>(&t.form_p)[v], p2),
                 ),
             ),
-            s.mul_f64s(load::<S>(&r.form_xp)[v], xp),
+            s.mul_f64s(load::<S>(&t.form_xp)[v], xp),
         );
         let accept = s.and_m64s(
             s.less_than_f64s(load::<S>(&r.ln_u)[v], s.sub_f64s(h0, h1)),
@@ -494,29 +519,25 @@ mod tests {
     #[test]
     fn the_coefficients_are_the_leapfrog_map_bit_for_bit() {
         use crate::sampling::standard_leapfrog_map;
-        struct Op<'a>(&'a HmcConfig, &'a mut Ahead);
+        struct Op<'a>(&'a HmcConfig, &'a Lanes);
         impl WithSimd for Op<'_> {
-            type Output = ();
+            type Output = Trajectory;
             #[inline(always)]
-            fn with_simd<S: Simd>(self, s: S) {
-                coefficients(s, self.0, self.1);
+            fn with_simd<S: Simd>(self, s: S) -> Trajectory {
+                trajectory(s, self.0, self.1)
             }
         }
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         for steps in [1usize, 3, 7] {
             let config = HmcConfig::new(0.5, steps, 0.2).unwrap();
             for _ in 0..500 {
-                let mut ahead = Ahead::default();
-                for c in 0..CHAINS {
-                    ahead.unit[c] = (f64::from(rng.next_u32()) + 0.5) / 4_294_967_296.0;
-                    ahead.mantissa[c] = 1.0;
-                }
+                let units: Lanes =
+                    core::array::from_fn(|_| (f64::from(rng.next_u32()) + 0.5) / 4_294_967_296.0);
                 for simd in [Dispatch::detect(), Dispatch::scalar()] {
-                    let mut got = ahead;
-                    simd.run(Op(&config, &mut got));
-                    for c in 0..CHAINS {
-                        let e = config.step_size()
-                            * (1.0 + config.step_jitter() * (2.0 * ahead.unit[c] - 1.0));
+                    let got = simd.run(Op(&config, &units));
+                    for (c, unit) in units.iter().enumerate() {
+                        let e =
+                            config.step_size() * (1.0 + config.step_jitter() * (2.0 * unit - 1.0));
                         let [a, b, cc, d] = standard_leapfrog_map(e, steps);
                         let want = [a, b, a * a + cc * cc, b * b + d * d, a * b + cc * d];
                         let have = [
@@ -585,10 +606,14 @@ mod tests {
                         }
                         steps.push((p, w[3]));
                     }
+                    // Each chain's step through the block: its first transition's low half.
+                    let units: Vec<f64> = steps[..CHAINS]
+                        .iter()
+                        .map(|&(_, bits)| (f64::from(bits as u32) + 0.5) / 4_294_967_296.0)
+                        .collect();
                     for step in steps.chunks_exact(CHAINS) {
                         done += 1;
-                        for (xc, &(p0, bits)) in x.iter_mut().zip(step) {
-                            let unit = (f64::from(bits as u32) + 0.5) / 4_294_967_296.0;
+                        for ((xc, &(p0, bits)), &unit) in x.iter_mut().zip(step).zip(&units) {
                             let u = (f64::from((bits >> 32) as u32) + 0.5) / 4_294_967_296.0;
                             let e = config.step_size()
                                 * (1.0 + config.step_jitter() * (2.0 * unit - 1.0));

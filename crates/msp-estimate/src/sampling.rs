@@ -7,7 +7,8 @@
 //! ([`crate::target::StandardGaussian`], whose gradient is just `-u`; [`crate::chains`]):
 //! each started at `u = 0` (the prior mean), `burn_in` transitions discarded, then every
 //! `thin`-th state kept, the particles taken from the chains in turn. With the default
-//! settings (`step_size = 0.5`, 3 leapfrog steps, jitter 20 %) each transition turns phase
+//! settings (`step_size = 0.5`, 3 leapfrog steps, jitter 20 %, one jittered step per chain
+//! and block of [`crate::chains::STEPS_PER_BLOCK`] transitions) each transition turns phase
 //! space by about `pi / 2 +- 0.3`, so successive particles are nearly uncorrelated (the tests
 //! measure the draws' autocorrelation ESS and their moments).
 //!
