@@ -256,7 +256,7 @@ impl Estimator {
     ) -> Result<Estimate> {
         measurement.validate()?;
         // (6): the random walk.
-        let predicted = prior.widened(&self.sigma_delta)?;
+        let (predicted, lower) = prior.widened_factored(&self.sigma_delta)?;
         // (7)-(10): each sensor reads its part of the measurement.
         let has_position = self.position.prepare(measurement, prior);
         let has_force = self.force.prepare(measurement, prior);
@@ -337,14 +337,6 @@ impl Estimator {
                 vision: false,
             });
         }
-        let lower = predicted
-            .covariance()
-            .cholesky()
-            .ok_or_else(|| msp_types::Error::NotPositiveDefinite {
-                field: "estimator.predicted_covariance".into(),
-                reason: "no Cholesky factor in floating point",
-            })?
-            .l();
         // (5): the particles.
         if let Some(v) = self.particles_aos.take() {
             self.particles_aos_spare.set(v);

@@ -20,6 +20,20 @@ pub fn check_covariance<const K: usize>(
     field: &str,
     covariance: &SMatrix<f64, K, K>,
 ) -> Result<SMatrix<f64, K, K>> {
+    check_covariance_factored(field, covariance).map(|(c, _)| c)
+}
+
+/// [`check_covariance`], also returning the lower Cholesky factor `L` (`L L^T` the
+/// symmetrised covariance) that the check computes, so that a caller that needs it does not
+/// factor the matrix again: nalgebra's `cholesky().l()` of the returned covariance, bit for
+/// bit.
+///
+/// # Errors
+/// As [`check_covariance`].
+pub fn check_covariance_factored<const K: usize>(
+    field: &str,
+    covariance: &SMatrix<f64, K, K>,
+) -> Result<(SMatrix<f64, K, K>, SMatrix<f64, K, K>)> {
     check_all_finite(field, covariance.iter())?;
     let scale = covariance.amax().max(f64::MIN_POSITIVE);
     if (covariance - covariance.transpose()).amax() > SYMMETRY_TOLERANCE * scale {
@@ -29,13 +43,13 @@ pub fn check_covariance<const K: usize>(
         });
     }
     let covariance = (covariance + covariance.transpose()) * 0.5;
-    if covariance.cholesky().is_none() {
+    let Some(factor) = covariance.cholesky() else {
         return Err(Error::NotPositiveDefinite {
             field: field.into(),
             reason: "no Cholesky factor (an eigenvalue is <= 0)",
         });
-    }
-    Ok(covariance)
+    };
+    Ok((covariance, factor.l()))
 }
 
 /// A `K`-dimensional Gaussian with a symmetric positive definite covariance.
@@ -127,12 +141,54 @@ impl<const K: usize> Gaussian<K> {
     pub fn widened(&self, extra: &SMatrix<f64, K, K>) -> Result<Self> {
         Self::new(self.mean, self.covariance + extra)
     }
+
+    /// [`Gaussian::widened`] with the lower Cholesky factor `L` of the new covariance
+    /// (`L L^T = Sigma + extra`, symmetrised), which its check computes anyway: a sampler
+    /// drawing `mu + L u` needs no second factorisation.
+    ///
+    /// # Errors
+    /// As [`Gaussian::widened`].
+    pub fn widened_factored(
+        &self,
+        extra: &SMatrix<f64, K, K>,
+    ) -> Result<(Self, SMatrix<f64, K, K>)> {
+        let (covariance, factor) =
+            check_covariance_factored("gaussian.covariance", &(self.covariance + extra))?;
+        Ok((
+            Self {
+                mean: self.mean,
+                covariance,
+            },
+            factor,
+        ))
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use nalgebra::{Matrix2, Vector2};
+
+    #[test]
+    fn the_widened_factor_is_the_covariances_cholesky_factor() {
+        let g = Gaussian::new(
+            Vector2::new(1.0, 2.0),
+            Matrix2::new(2.0, 0.5, 0.5 + 1e-12, 1.0),
+        )
+        .unwrap();
+        let extra = Matrix2::new(0.25, 0.0, 0.0, 0.5);
+        let (w, l) = g.widened_factored(&extra).unwrap();
+        assert_eq!(w, g.widened(&extra).unwrap());
+        assert_eq!(l, w.covariance().cholesky().unwrap().l());
+        assert!((l * l.transpose() - w.covariance()).amax() < 1e-15);
+        assert_eq!(l[(0, 1)], 0.0);
+        // The same errors as `widened`.
+        let bad = Matrix2::new(-10.0, 0.0, 0.0, 0.0);
+        assert_eq!(
+            g.widened_factored(&bad).unwrap_err(),
+            g.widened(&bad).unwrap_err()
+        );
+    }
 
     #[test]
     fn accepts_spd_and_symmetrises_round_off() {

@@ -53,7 +53,7 @@ pub use controller::{Command, Controller, whole_periods};
 pub use decision::{Decision, DecisionRecord};
 pub use error::{Error, Result};
 pub use frame::RigidTransform;
-pub use gaussian::{FeatureBelief, Gaussian, check_covariance};
+pub use gaussian::{FeatureBelief, Gaussian, check_covariance, check_covariance_factored};
 pub use hole::{Boundary, HoleShape, Reachable};
 pub use robot::{Dynamics, Robot};
 pub use sensor::{SensorFrame, Vision};
