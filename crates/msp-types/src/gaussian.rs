@@ -35,14 +35,30 @@ pub fn check_covariance_factored<const K: usize>(
     covariance: &SMatrix<f64, K, K>,
 ) -> Result<(SMatrix<f64, K, K>, SMatrix<f64, K, K>)> {
     check_all_finite(field, covariance.iter())?;
-    let scale = covariance.amax().max(f64::MIN_POSITIVE);
-    if (covariance - covariance.transpose()).amax() > SYMMETRY_TOLERANCE * scale {
+    // One pass over the lower triangle: the largest magnitude, the largest asymmetry
+    // `|c_ij - c_ji|` and the symmetrised `(c_ij + c_ji) / 2` (the same values as
+    // `amax`, `(C - C^T).amax()` and `(C + C^T) * 0.5` over the whole matrix).
+    let mut largest = 0.0f64;
+    let mut asymmetry = 0.0f64;
+    let mut symmetric = *covariance;
+    for j in 0..K {
+        for i in j..K {
+            let (a, b) = (covariance[(i, j)], covariance[(j, i)]);
+            largest = largest.max(a.abs()).max(b.abs());
+            asymmetry = asymmetry.max((a - b).abs());
+            let m = (a + b) * 0.5;
+            symmetric[(i, j)] = m;
+            symmetric[(j, i)] = m;
+        }
+    }
+    let scale = largest.max(f64::MIN_POSITIVE);
+    if asymmetry > SYMMETRY_TOLERANCE * scale {
         return Err(Error::NotPositiveDefinite {
             field: field.into(),
             reason: "not symmetric",
         });
     }
-    let covariance = (covariance + covariance.transpose()) * 0.5;
+    let covariance = symmetric;
     let Some(factor) = covariance.cholesky() else {
         return Err(Error::NotPositiveDefinite {
             field: field.into(),
@@ -168,6 +184,43 @@ impl<const K: usize> Gaussian<K> {
 mod tests {
     use super::*;
     use nalgebra::{Matrix2, Vector2};
+
+    /// The one-pass check gives what the matrix expressions give: the symmetrised matrix bit
+    /// for bit and the same verdict on symmetry, for symmetric, nearly symmetric and
+    /// asymmetric matrices.
+    #[test]
+    fn the_one_pass_check_is_the_matrix_form() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for case in 0..2000 {
+            let a = nalgebra::Matrix4::<f64>::from_fn(|_, _| next());
+            let spd = a * a.transpose() + nalgebra::Matrix4::identity() * 0.1;
+            let noise = nalgebra::Matrix4::<f64>::from_fn(|_, _| next())
+                * [0.0, 1e-12, 1e-9, 1e-3][case % 4];
+            let c = spd + noise;
+            let scale = c.amax().max(f64::MIN_POSITIVE);
+            let symmetric_enough = (c - c.transpose()).amax() <= SYMMETRY_TOLERANCE * scale;
+            let want = (c + c.transpose()) * 0.5;
+            match check_covariance("c", &c) {
+                Ok(got) => {
+                    assert!(symmetric_enough, "{case}");
+                    assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{case}");
+                }
+                Err(Error::NotPositiveDefinite { reason, .. }) => {
+                    assert!(
+                        !symmetric_enough || want.cholesky().is_none(),
+                        "{case}: {reason}"
+                    );
+                }
+                Err(e) => panic!("{case}: {e}"),
+            }
+        }
+    }
 
     #[test]
     fn the_widened_factor_is_the_covariances_cholesky_factor() {
