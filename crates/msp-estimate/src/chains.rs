@@ -16,8 +16,8 @@
 //! rare slow paths take further words as they arise. One jittered step per chain and block
 //! (since 2026-12-24; per transition before) is as valid a randomisation as one per
 //! transition (the step does not depend on the state) and keeps a chain from resonating with
-//! the target all the same, and the trajectory's coefficients are then
-//! computed once a block. Everything that does not depend on the chains' states (the
+//! the target all the same, and the trajectory's coefficients are then computed once a
+//! block. Everything that does not depend on the chains' states (the
 //! trajectories, the momenta's `|p|^2` and `ln u`) is computed for the whole block first; the
 //! chains then advance through it, accepting where `ln u < H_0 - H_1`. `ln u` is the crate's
 //! own logarithm (`ln_lanes`, fdlibm's method, within 1 ulp), so every instruction set gives
@@ -88,13 +88,13 @@ impl Acceptance {
 /// Where the chains' kept states go (see [`run`]).
 pub(crate) trait Keep {
     /// The states of a kept transition: `states[j][c]` is coordinate `j` of chain `c`,
-    /// particle `first + c` for `c < count`; `s` is the instruction set the chains run with.
-    fn keep<S: Simd>(&mut self, s: S, first: usize, states: &[Lanes; 6], count: usize);
+    /// particle `first + c` for `c < count`.
+    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize);
 }
 
 impl<F: FnMut(usize, &[Lanes; 6], usize)> Keep for F {
     #[inline(always)]
-    fn keep<S: Simd>(&mut self, _s: S, first: usize, states: &[Lanes; 6], count: usize) {
+    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize) {
         self(first, states, count);
     }
 }
@@ -106,7 +106,7 @@ pub(crate) struct Columns<'a>(pub [&'a mut [f64]; 6]);
 
 impl Keep for Columns<'_> {
     #[inline(always)]
-    fn keep<S: Simd>(&mut self, _s: S, first: usize, states: &[Lanes; 6], count: usize) {
+    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize) {
         for (col, xj) in self.0.iter_mut().zip(states) {
             if let Some(whole) = col[first..].first_chunk_mut::<CHAINS>()
                 && count == CHAINS
@@ -123,9 +123,9 @@ impl Keep for Columns<'_> {
 
 /// Runs the [`CHAINS`] chains (see the [module](self) docs) with the HMC settings, burn-in
 /// and thinning of `sampler` until `kept` particles are kept, handing the chains' states at
-/// each kept transition to [`Keep::keep`]`(first, states, count)`: `states[j][c]` is coordinate `j` of
-/// chain `c`, particle `first + c` for `c < count` (`count` is [`CHAINS`] but at the end,
-/// where the chains' states past `kept` are dropped).
+/// each kept transition to [`Keep::keep`]: `states[j][c]` is coordinate `j` of chain `c`,
+/// particle `first + c` for `c < count` (`count` is [`CHAINS`] but at the end, where the
+/// chains' states past `kept` are dropped).
 pub(crate) fn run<R: Rng + ?Sized, F: Keep>(
     simd: Dispatch,
     sampler: &SamplerConfig,
@@ -243,7 +243,7 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: Keep>(s: S, op: Run<'_, R, F>) -> Accepta
                 for (xj, state_j) in x.iter_mut().zip(&state.x) {
                     *xj = lanes(s, state_j);
                 }
-                keep.keep(s, first, &x, CHAINS.min(kept - first));
+                keep.keep(first, &x, CHAINS.min(kept - first));
                 first += CHAINS;
             }
         }
