@@ -295,6 +295,58 @@ mod tests {
     use super::*;
     use nalgebra::{Matrix2, Vector2};
 
+    /// The estimator's loops give the per-particle refit's bits with and without non-finite
+    /// particles of zero weight (the loops' unmasked first pass then falls back to the masked
+    /// sums), on the detected path and the baseline one.
+    #[test]
+    fn the_particle_loops_refit_as_the_per_particle_code_with_non_finite_particles() {
+        use crate::soa::{Dispatch, Particles};
+        for n in [1usize, 7, 9, 333] {
+            for bad in [
+                None,
+                Some(f64::INFINITY),
+                Some(f64::NEG_INFINITY),
+                Some(f64::NAN),
+            ] {
+                let zs: Vec<SVector<f64, 6>> = (0..n)
+                    .map(|k| {
+                        SVector::<f64, 6>::from_fn(|j, _| ((k * 7 + j * 3) % 11) as f64 * 1e-3)
+                    })
+                    .collect();
+                let mut logs: Vec<f64> = (0..n).map(|k| -(((k * 5) % 13) as f64) * 0.7).collect();
+                let mut zs = zs;
+                if let Some(v) = bad
+                    && n > 1
+                {
+                    // A particle off the support: a non-finite coordinate and zero weight.
+                    zs[n / 2][3] = v;
+                    logs[n / 2] = f64::NEG_INFINITY;
+                }
+                let max = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let mut want_w = vec![0.0; n];
+                let want = normalise_and_refit(&zs, &logs, max, &mut want_w, 1e-6).unwrap();
+                let mut particles = Particles::zeros(n);
+                for (j, col) in particles.columns_mut().into_iter().enumerate() {
+                    for (c, z) in col.iter_mut().zip(&zs) {
+                        *c = z[j];
+                    }
+                }
+                for simd in [Dispatch::detect(), Dispatch::scalar()] {
+                    let mut w = vec![0.0; n];
+                    let got = normalise_and_refit_soa(simd, &particles, &logs, max, &mut w, 1e-6)
+                        .unwrap();
+                    assert_eq!(got.0, want.0, "{n} {bad:?}");
+                    assert_eq!(got.1, want.1, "{n} {bad:?}");
+                    assert_eq!(
+                        w.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                        want_w.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                        "{n} {bad:?}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn moments_match_the_paper_form_a_a_transpose() {
         let zs = [

@@ -709,7 +709,7 @@ fn reduce_block<S: Simd>(_s: S, acc: &Block<S>) -> f64 {
 /// weight is not positive (so that a zero weight adds exactly 0).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn prepare_block<S: Simd>(
+fn prepare_block<S: Simd, const MASKED: bool>(
     s: S,
     b: usize,
     weights: &mut [f64],
@@ -744,53 +744,71 @@ fn prepare_block<S: Simd>(
     for (j, dj) in d.iter_mut().enumerate() {
         let zj = load_block(s, cols[j], b);
         for v in 0..g {
-            dj[v] = s.select_f64s(positive[v], s.sub_f64s(zj[v], mean_v[j]), zero);
+            let dv = s.sub_f64s(zj[v], mean_v[j]);
+            dj[v] = if MASKED {
+                s.select_f64s(positive[v], dv, zero)
+            } else {
+                dv
+            };
         }
     }
     (w, d)
 }
 
-/// The refit's sums over every particle, [`LANES`] at a time: particle `k` in partial sum
-/// `k % LANES` (a zero weight adds exactly nothing, so this is the order of
-/// [`crate::refit::normalise_and_refit`] over its positive weights), the partial sums combined
-/// as `(s0 + s1) + (s2 + s3)`. The last block is padded with zero weights and coordinates.
+/// Pass 1 of [`refit_sums_in`]: `sum e` and `sum e z` in [`LANES`] partial sums, a zero weight
+/// masked out of `sum e z` (`MASKED`) or multiplied in.
 #[inline(always)]
-fn refit_sums_in<S: Simd>(s: S, z: &Particles, weights: &mut [f64]) -> RefitSums {
-    let n = z.len();
-    let cols = z.columns();
-    let cols: [&[f64]; 6] = core::array::from_fn(|j| &cols[j][..n]);
-    let weights = &mut weights[..n];
+fn first_pass<S: Simd, const MASKED: bool>(
+    s: S,
+    weights: &[f64],
+    cols: &[&[f64]; 6],
+) -> (Block<S>, [Block<S>; 6]) {
     let g = LANES / S::F64_LANES;
     let zero = s.splat_f64s(0.0);
-    let blocks = n.div_ceil(LANES);
-    // Pass 1: sum e and sum e z.
     let mut acc_e = [zero; LANES];
     let mut acc_z = [[zero; LANES]; 6];
-    for b in 0..blocks {
+    for b in 0..weights.len().div_ceil(LANES) {
         let e = load_block(s, weights, b);
         let mut positive = [s.greater_than_f64s(zero, zero); LANES];
         for v in 0..g {
-            positive[v] = s.greater_than_f64s(e[v], zero);
+            if MASKED {
+                positive[v] = s.greater_than_f64s(e[v], zero);
+            }
             acc_e[v] = s.add_f64s(acc_e[v], e[v]);
         }
-        for (acc, col) in acc_z.iter_mut().zip(&cols) {
+        for (acc, col) in acc_z.iter_mut().zip(cols) {
             let zj = load_block(s, col, b);
             for v in 0..g {
-                let ez = s.select_f64s(positive[v], s.mul_f64s(zj[v], e[v]), zero);
+                let ez = s.mul_f64s(zj[v], e[v]);
+                let ez = if MASKED {
+                    s.select_f64s(positive[v], ez, zero)
+                } else {
+                    ez
+                };
                 acc[v] = s.add_f64s(acc[v], ez);
             }
         }
     }
-    let sum = reduce_block(s, &acc_e);
-    let inv = 1.0 / sum;
-    let mut mean = [0.0; 6];
-    for (m, acc) in mean.iter_mut().zip(&acc_z) {
-        *m = reduce_block(s, acc) * inv;
-    }
-    // Pass 2: w = e / sum, then sum w^2, max w and the lower triangle of sum w d d^T.
+    (acc_e, acc_z)
+}
+
+/// Pass 2 of [`refit_sums_in`] (see [`prepare_block`] for `MASKED`): the normalised weights
+/// stored back, `sum w^2`, `max w` and the lower triangle of `sum w d d^T`.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn second_pass<S: Simd, const MASKED: bool>(
+    s: S,
+    weights: &mut [f64],
+    cols: &[&[f64]; 6],
+    inv: f64,
+    mean: &[f64; 6],
+) -> (Block<S>, Block<S>, [[Block<S>; 6]; 6]) {
+    let g = LANES / S::F64_LANES;
+    let zero = s.splat_f64s(0.0);
+    let blocks = weights.len().div_ceil(LANES);
     let inv_v = s.splat_f64s(inv);
     let mut mean_v = [zero; 6];
-    for (v, &m) in mean_v.iter_mut().zip(&mean) {
+    for (v, &m) in mean_v.iter_mut().zip(mean) {
         *v = s.splat_f64s(m);
     }
     let mut acc_sq = [zero; LANES];
@@ -800,11 +818,11 @@ fn refit_sums_in<S: Simd>(s: S, z: &Particles, weights: &mut [f64]) -> RefitSums
     // without the loop's instruction set.)
     macro_rules! prepare {
         ($b:expr) => {
-            prepare_block(
+            prepare_block::<S, MASKED>(
                 s,
                 $b,
                 weights,
-                &cols,
+                cols,
                 inv_v,
                 &mean_v,
                 &mut acc_sq,
@@ -857,6 +875,44 @@ fn refit_sums_in<S: Simd>(s: S, z: &Particles, weights: &mut [f64]) -> RefitSums
             one!(v, w0, d0; 5: 5);
         }
     }
+    (acc_sq, acc_max, acc_cov)
+}
+
+/// The refit's sums over every particle, [`LANES`] at a time: particle `k` in partial sum
+/// `k % LANES` (a zero weight adds exactly nothing, so this is the order of
+/// [`crate::refit::normalise_and_refit`] over its positive weights), the partial sums combined
+/// as `(s0 + s1) + (s2 + s3)`. The last block is padded with zero weights and coordinates.
+#[inline(always)]
+fn refit_sums_in<S: Simd>(s: S, z: &Particles, weights: &mut [f64]) -> RefitSums {
+    let n = z.len();
+    let cols = z.columns();
+    let cols: [&[f64]; 6] = core::array::from_fn(|j| &cols[j][..n]);
+    let weights = &mut weights[..n];
+    let g = LANES / S::F64_LANES;
+    // Pass 1: sum e and sum e z. Unmasked first: a zero weight times a finite coordinate adds
+    // an exact zero, so where every sum comes out finite (every particle finite) the masked
+    // and the unmasked sums are the same bits; otherwise (a non-finite particle, which the
+    // mask keeps out where its weight is 0) both passes run masked.
+    let (mut acc_e, mut acc_z) = first_pass::<S, false>(s, weights, &cols);
+    let mut masked = !reduce_block(s, &acc_e).is_finite();
+    for acc in &acc_z {
+        masked |= !reduce_block(s, acc).is_finite();
+    }
+    if masked {
+        (acc_e, acc_z) = first_pass::<S, true>(s, weights, &cols);
+    }
+    let sum = reduce_block(s, &acc_e);
+    let inv = 1.0 / sum;
+    let mut mean = [0.0; 6];
+    for (m, acc) in mean.iter_mut().zip(&acc_z) {
+        *m = reduce_block(s, acc) * inv;
+    }
+    // Pass 2: w = e / sum, then sum w^2, max w and the lower triangle of sum w d d^T.
+    let (acc_sq, acc_max, acc_cov) = if masked {
+        second_pass::<S, true>(s, weights, &cols, inv, &mean)
+    } else {
+        second_pass::<S, false>(s, weights, &cols, inv, &mean)
+    };
     let sum_sq = reduce_block(s, &acc_sq);
     let max_weight = {
         let mut lanes = [0.0; LANES];
