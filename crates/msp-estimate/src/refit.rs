@@ -220,8 +220,7 @@ pub fn normalise_and_refit<const K: usize>(
             cov[(j, i)] = cov[(i, j)];
         }
     }
-    let cov = floor_covariance(&cov, floor_std)?;
-    let belief = msp_types::Gaussian::new(mean, cov)?;
+    let belief = floored_gaussian(mean, &cov, floor_std)?;
     Ok((
         belief,
         crate::weights::WeightSummary {
@@ -262,8 +261,7 @@ pub(crate) fn normalise_and_refit_soa(
     }
     crate::soa::exp_weights(simd, log_weights, max_log_weight, weights);
     let sums = crate::soa::refit_sums(simd, particles, weights);
-    let cov = floor_covariance(&sums.cov, floor_std)?;
-    let belief = msp_types::Gaussian::new(sums.mean, cov)?;
+    let belief = floored_gaussian(sums.mean, &sums.cov, floor_std)?;
     Ok((
         belief,
         crate::weights::WeightSummary {
@@ -286,7 +284,27 @@ pub fn refit<const K: usize>(
 ) -> Result<msp_types::Gaussian<K>> {
     let mean = weighted_mean(particles, weights);
     let cov = weighted_covariance(particles, weights, &mean);
-    let cov = floor_covariance(&cov, floor_std)?;
+    floored_gaussian(mean, &cov, floor_std)
+}
+
+/// `N(mean, floor_covariance(cov))` (the refit's (12) with the floor of (14)-(15)) for a
+/// symmetric `cov`: where every eigenvalue is above `floor_std^2` one Cholesky factorisation
+/// both checks that and validates the belief (`Gaussian::new_above`); otherwise the
+/// eigenvalues are raised as [`floor_covariance`] raises them. The same belief and the same
+/// errors as [`floor_covariance`] followed by `Gaussian::new`.
+fn floored_gaussian<const K: usize>(
+    mean: SVector<f64, K>,
+    cov: &SMatrix<f64, K, K>,
+    floor_std: f64,
+) -> Result<msp_types::Gaussian<K>> {
+    check_positive("refit.floor_std_m", floor_std)?;
+    let floor = floor_std * floor_std;
+    if floor.is_finite()
+        && let Some(belief) = msp_types::Gaussian::new_above(mean, *cov, floor)?
+    {
+        return Ok(belief);
+    }
+    let cov = floor_covariance(cov, floor_std)?;
     Ok(msp_types::Gaussian::new(mean, cov)?)
 }
 

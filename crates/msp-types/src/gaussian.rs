@@ -34,6 +34,22 @@ pub fn check_covariance_factored<const K: usize>(
     field: &str,
     covariance: &SMatrix<f64, K, K>,
 ) -> Result<(SMatrix<f64, K, K>, SMatrix<f64, K, K>)> {
+    let covariance = symmetrised(field, covariance)?;
+    let Some(factor) = covariance.cholesky() else {
+        return Err(Error::NotPositiveDefinite {
+            field: field.into(),
+            reason: "no Cholesky factor (an eigenvalue is <= 0)",
+        });
+    };
+    Ok((covariance, factor.l()))
+}
+
+/// `covariance` checked finite and symmetric (relative tolerance [`SYMMETRY_TOLERANCE`]) and
+/// exactly symmetrised, `(C + C^T) / 2`.
+fn symmetrised<const K: usize>(
+    field: &str,
+    covariance: &SMatrix<f64, K, K>,
+) -> Result<SMatrix<f64, K, K>> {
     check_all_finite(field, covariance.iter())?;
     // One pass over the lower triangle: the largest magnitude, the largest asymmetry
     // `|c_ij - c_ji|` and the symmetrised `(c_ij + c_ji) / 2` (the same values as
@@ -58,14 +74,7 @@ pub fn check_covariance_factored<const K: usize>(
             reason: "not symmetric",
         });
     }
-    let covariance = symmetric;
-    let Some(factor) = covariance.cholesky() else {
-        return Err(Error::NotPositiveDefinite {
-            field: field.into(),
-            reason: "no Cholesky factor (an eigenvalue is <= 0)",
-        });
-    };
-    Ok((covariance, factor.l()))
+    Ok(symmetric)
 }
 
 /// A `K`-dimensional Gaussian with a symmetric positive definite covariance.
@@ -112,6 +121,33 @@ impl<const K: usize> Gaussian<K> {
         check_all_finite("gaussian.mean", mean.iter())?;
         let covariance = check_covariance("gaussian.covariance", &covariance)?;
         Ok(Self { mean, covariance })
+    }
+
+    /// `N(mean, covariance)` when every eigenvalue of the (symmetrised) covariance is above
+    /// `floor`, that is when `covariance - floor I` has a Cholesky factor, which for
+    /// `floor >= 0` also proves the covariance positive definite: one factorisation where
+    /// [`Gaussian::new`] after a floor's check would take two. `None` when some eigenvalue is
+    /// at or below `floor` (a caller then raises them and calls [`Gaussian::new`]).
+    ///
+    /// # Errors
+    /// As [`Gaussian::new`] for a non-finite mean or covariance or an asymmetric covariance;
+    /// [`Error::OutOfRange`] naming `gaussian.floor` when `floor` is negative or not finite.
+    pub fn new_above(
+        mean: SVector<f64, K>,
+        covariance: SMatrix<f64, K, K>,
+        floor: f64,
+    ) -> Result<Option<Self>> {
+        if !(floor.is_finite() && floor >= 0.0) {
+            return Err(Error::OutOfRange {
+                field: "gaussian.floor".into(),
+                value: floor,
+                requirement: "finite and >= 0",
+            });
+        }
+        check_all_finite("gaussian.mean", mean.iter())?;
+        let covariance = symmetrised("gaussian.covariance", &covariance)?;
+        let shifted = covariance - SMatrix::<f64, K, K>::identity() * floor;
+        Ok(shifted.cholesky().map(|_| Self { mean, covariance }))
     }
 
     /// A Gaussian with independent components of the given standard deviations.
@@ -220,6 +256,46 @@ mod tests {
                 Err(e) => panic!("{case}: {e}"),
             }
         }
+    }
+
+    /// `new_above` is `Gaussian::new` where every eigenvalue is above the floor and `None`
+    /// where one is not, against the eigenvalues of 2 x 2 matrices in closed form.
+    #[test]
+    fn new_above_decides_by_the_smallest_eigenvalue() {
+        let mean = Vector2::new(0.5, -1.0);
+        for (a, b, c) in [
+            (2.0f64, 0.5f64, 1.0f64),
+            (1e-6, 0.0, 4e-6),
+            (3.0, 2.9, 3.0),
+            (1.0, 0.0, 1.0),
+        ] {
+            let m = Matrix2::new(a, b, b, c);
+            // The smaller eigenvalue of [[a, b], [b, c]].
+            let smallest = 0.5 * (a + c) - (0.25 * (a - c) * (a - c) + b * b).sqrt();
+            for floor in [
+                0.0,
+                0.5 * smallest,
+                0.999 * smallest,
+                1.001 * smallest,
+                2.0 * smallest,
+            ] {
+                let got = Gaussian::new_above(mean, m, floor).unwrap();
+                if floor < 0.999_5 * smallest {
+                    assert_eq!(got, Some(Gaussian::new(mean, m).unwrap()), "{m} {floor}");
+                } else if floor > 1.000_5 * smallest {
+                    assert_eq!(got, None, "{m} {floor}");
+                }
+            }
+        }
+        // Errors as `new`, and for the floor.
+        assert!(Gaussian::new_above(mean, Matrix2::new(1.0, f64::NAN, 0.0, 1.0), 0.0).is_err());
+        assert!(Gaussian::new_above(mean, Matrix2::new(1.0, 0.5, 0.0, 1.0), 0.0).is_err());
+        assert!(
+            Gaussian::new_above(Vector2::new(f64::INFINITY, 0.0), Matrix2::identity(), 0.0)
+                .is_err()
+        );
+        assert!(Gaussian::new_above(mean, Matrix2::identity(), -1.0).is_err());
+        assert!(Gaussian::new_above(mean, Matrix2::identity(), f64::NAN).is_err());
     }
 
     #[test]
