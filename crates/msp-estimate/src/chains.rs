@@ -2,8 +2,9 @@
 //! target `N(0, I_6)`, one per vector lane, so that a transition of every chain costs one pass
 //! of vector instructions and the chains' dependencies overlap.
 //!
-//! Each chain is [`crate::sampling::WhitenedChain`]'s transition (the leapfrog trajectory
-//! applied as one linear map, [`crate::sampling::standard_leapfrog_map`]), started at the
+//! Each chain makes [`crate::sampling::WhitenedChain`]'s transition (the leapfrog trajectory
+//! applied as one linear map, [`crate::sampling::standard_leapfrog_map`]; `WhitenedChain`
+//! jitters the step every transition, these chains once a block, below), started at the
 //! prior mean `u = 0`; each runs `burn_in` transitions, then keeps every `thin`-th state.
 //! Particle `CHAINS r + c` is chain `c`'s `r`-th kept state (so the particles alternate
 //! between chains, and a cut at any `N` takes the chains evenly).

@@ -115,8 +115,9 @@ impl HmcConfig {
         self.steps
     }
 
-    /// Relative jitter of the step size: each transition uses
-    /// `step_size * (1 + step_jitter * (2 U - 1))`, `U ~ U[0, 1)`.
+    /// Relative jitter of the step size: each transition of [`Hmc::step`] uses
+    /// `step_size * (1 + step_jitter * (2 U - 1))`, `U ~ U[0, 1)` (the estimator's chains,
+    /// [`crate::chains`], draw one such step per chain and block of transitions).
     pub fn step_jitter(&self) -> f64 {
         self.step_jitter
     }

@@ -263,7 +263,7 @@ mod tests {
     fn tables_close_the_ziggurat() {
         let t = tables();
         let x = edges();
-        // The step table is the edges scaled by 2^-24, exactly.
+        // The step table is the edges scaled by 2^-22, exactly.
         for (step, edge) in t.steps.iter().zip(&x) {
             assert_eq!(step * 4_194_304.0, *edge);
         }

@@ -260,7 +260,14 @@ pub(crate) fn normalise_and_refit_soa(
         });
     }
     crate::soa::exp_weights(simd, log_weights, max_log_weight, weights);
-    let sums = crate::soa::refit_sums(simd, particles, weights);
+    let mut sums = crate::soa::refit_sums(simd, particles, weights, false);
+    if !sums.is_finite() {
+        // A particle of zero weight with a non-finite coordinate, or a deviation from the
+        // mean that overflows, came in unmasked (as NaN): the masked sums, from the same
+        // weights again, are the per-particle code's.
+        crate::soa::exp_weights(simd, log_weights, max_log_weight, weights);
+        sums = crate::soa::refit_sums(simd, particles, weights, true);
+    }
     let belief = floored_gaussian(sums.mean, &sums.cov, floor_std)?;
     Ok((
         belief,
@@ -291,7 +298,10 @@ pub fn refit<const K: usize>(
 /// symmetric `cov`: where every eigenvalue is above `floor_std^2` one Cholesky factorisation
 /// both checks that and validates the belief (`Gaussian::new_above`); otherwise the
 /// eigenvalues are raised as [`floor_covariance`] raises them. The same belief and the same
-/// errors as [`floor_covariance`] followed by `Gaussian::new`.
+/// errors as [`floor_covariance`] followed by `Gaussian::new` (tested), up to one theoretical
+/// case: a factor of `cov - floor_std^2 I` implies one of `cov` in exact arithmetic, which
+/// rounding could in principle contradict for a matrix at the edge of definiteness, where
+/// `Gaussian::new` alone would have refused `cov`.
 fn floored_gaussian<const K: usize>(
     mean: SVector<f64, K>,
     cov: &SMatrix<f64, K, K>,
@@ -361,6 +371,45 @@ mod tests {
                         "{n} {bad:?}"
                     );
                 }
+            }
+        }
+    }
+
+    /// A zero-weight particle whose deviation from the mean overflows (finite coordinates,
+    /// `1e308` against a heavy particle at `-1e308`): the loops' unmasked sums come out NaN
+    /// and the masked ones give the per-particle code's result, `Ok` or the same error.
+    #[test]
+    fn the_particle_loops_refit_as_the_per_particle_code_when_a_deviation_overflows() {
+        use crate::soa::{Dispatch, Particles};
+        for n in [2usize, 9] {
+            let mut zs: Vec<SVector<f64, 6>> = (0..n)
+                .map(|k| SVector::<f64, 6>::from_fn(|j, _| ((k + j) % 5) as f64 * 1e-3))
+                .collect();
+            let mut logs = vec![-50.0; n];
+            zs[0][3] = -1e308;
+            logs[0] = 0.0;
+            zs[1][3] = 1e308;
+            logs[1] = f64::NEG_INFINITY;
+            let mut want_w = vec![0.0; n];
+            let want = normalise_and_refit(&zs, &logs, 0.0, &mut want_w, 1e-6);
+            let mut particles = Particles::zeros(n);
+            for (j, col) in particles.columns_mut().into_iter().enumerate() {
+                for (c, z) in col.iter_mut().zip(&zs) {
+                    *c = z[j];
+                }
+            }
+            for simd in [Dispatch::detect(), Dispatch::scalar()] {
+                let mut w = vec![0.0; n];
+                let got = normalise_and_refit_soa(simd, &particles, &logs, 0.0, &mut w, 1e-6);
+                assert_eq!(format!("{got:?}"), format!("{want:?}"), "{n}");
+                assert_eq!(
+                    w.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    want_w.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    "{n}"
+                );
+            }
+            if n == 2 {
+                assert!(want.is_ok(), "{want:?}");
             }
         }
     }

@@ -558,8 +558,10 @@ fn weight_lanes2<S: Simd>(s: S, d0: S::f64s, d1: S::f64s) -> (S::f64s, S::f64s) 
 /// series to `r^13 / 13!` (for `|r| <= ln 2 / 2` the next term is below `5e-18`) in Estrin's
 /// scheme (the pairs `c_k + c_{k+1} r`, then `r^2`, `r^4`, `r^8`: a quarter of Horner's
 /// dependent steps), times `2^k` built in the exponent bits. Within 2 ulp of the correctly
-/// rounded value (tested against libm); `exp(0) = 1` exactly. Outside `[-37, 0]` the result
-/// is unspecified.
+/// rounded value (tested against libm; `tools/weight_exp_accuracy.py` against a 120-bit
+/// reference on 220 005 points: 0.6 % are 2 ulp from it, the exact value within 2.05 ulp,
+/// where Horner's form stayed within 1.09); `exp(0) = 1` exactly.
+/// Outside `[-37, 0]` the result is unspecified.
 #[inline(always)]
 pub(crate) fn exp_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
     let [e] = exp_lanes_n(s, [d]);
@@ -650,14 +652,36 @@ pub(crate) struct RefitSums {
     pub max_weight: f64,
 }
 
-/// See [`RefitSums`].
-pub(crate) fn refit_sums(simd: Dispatch, z: &Particles, weights: &mut [f64]) -> RefitSums {
-    simd.run(RefitSumsOp { z, weights })
+impl RefitSums {
+    /// Whether every sum is finite.
+    pub(crate) fn is_finite(&self) -> bool {
+        self.sum.is_finite()
+            && self.mean.iter().all(|v| v.is_finite())
+            && self.cov.iter().all(|v| v.is_finite())
+            && self.sum_sq.is_finite()
+            && self.max_weight.is_finite()
+    }
+}
+
+/// See [`RefitSums`]; `weights` holds the unnormalised `e` on entry and the normalised `w` on
+/// return. `masked` keeps every zero weight's particle out of the sums; unmasked, a zero
+/// weight multiplies its particle's coordinates and deviations in, which adds exact zeros
+/// where those are finite (the same sums bit for bit, without the masks' work) and NaN where
+/// they are not, so a caller runs unmasked first and masked again (from the same `e`) when a
+/// sum comes out non-finite ([`crate::refit::normalise_and_refit_soa`]).
+pub(crate) fn refit_sums(
+    simd: Dispatch,
+    z: &Particles,
+    weights: &mut [f64],
+    masked: bool,
+) -> RefitSums {
+    simd.run(RefitSumsOp { z, weights, masked })
 }
 
 struct RefitSumsOp<'a> {
     z: &'a Particles,
     weights: &'a mut [f64],
+    masked: bool,
 }
 
 impl WithSimd for RefitSumsOp<'_> {
@@ -667,9 +691,15 @@ impl WithSimd for RefitSumsOp<'_> {
     fn with_simd<S: Simd>(self, simd: S) -> RefitSums {
         if S::F64_LANES > LANES || !LANES.is_multiple_of(S::F64_LANES) {
             // Wider vectors than the partial sums (not dispatched to today).
-            return refit_sums_in(pulp::Scalar::new(), self.z, self.weights);
+            return match self.masked {
+                true => refit_sums_in::<_, true>(pulp::Scalar::new(), self.z, self.weights),
+                false => refit_sums_in::<_, false>(pulp::Scalar::new(), self.z, self.weights),
+            };
         }
-        refit_sums_in(simd, self.z, self.weights)
+        match self.masked {
+            true => refit_sums_in::<S, true>(simd, self.z, self.weights),
+            false => refit_sums_in::<S, false>(simd, self.z, self.weights),
+        }
     }
 }
 
@@ -705,8 +735,10 @@ fn reduce_block<S: Simd>(_s: S, acc: &Block<S>) -> f64 {
 }
 
 /// Block `b` of pass 2 of [`refit_sums_in`]: the normalised weights `w = e / sum` (stored
-/// back, and summed into `sum w^2` and `max w`) and the deviations `d = z - mean`, 0 where the
-/// weight is not positive (so that a zero weight adds exactly 0).
+/// back, and summed into `sum w^2` and `max w`) and the deviations `d = z - mean`; with
+/// `MASKED`, 0 where the weight is not positive (so that a zero weight adds exactly 0 whatever
+/// its particle), unmasked the deviation itself (a zero weight then adds exact zeros where it
+/// is finite; see [`refit_sums`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn prepare_block<S: Simd, const MASKED: bool>(
@@ -883,24 +915,18 @@ fn second_pass<S: Simd, const MASKED: bool>(
 /// [`crate::refit::normalise_and_refit`] over its positive weights), the partial sums combined
 /// as `(s0 + s1) + (s2 + s3)`. The last block is padded with zero weights and coordinates.
 #[inline(always)]
-fn refit_sums_in<S: Simd>(s: S, z: &Particles, weights: &mut [f64]) -> RefitSums {
+fn refit_sums_in<S: Simd, const MASKED: bool>(
+    s: S,
+    z: &Particles,
+    weights: &mut [f64],
+) -> RefitSums {
     let n = z.len();
     let cols = z.columns();
     let cols: [&[f64]; 6] = core::array::from_fn(|j| &cols[j][..n]);
     let weights = &mut weights[..n];
     let g = LANES / S::F64_LANES;
-    // Pass 1: sum e and sum e z. Unmasked first: a zero weight times a finite coordinate adds
-    // an exact zero, so where every sum comes out finite (every particle finite) the masked
-    // and the unmasked sums are the same bits; otherwise (a non-finite particle, which the
-    // mask keeps out where its weight is 0) both passes run masked.
-    let (mut acc_e, mut acc_z) = first_pass::<S, false>(s, weights, &cols);
-    let mut masked = !reduce_block(s, &acc_e).is_finite();
-    for acc in &acc_z {
-        masked |= !reduce_block(s, acc).is_finite();
-    }
-    if masked {
-        (acc_e, acc_z) = first_pass::<S, true>(s, weights, &cols);
-    }
+    // Pass 1: sum e and sum e z.
+    let (acc_e, acc_z) = first_pass::<S, MASKED>(s, weights, &cols);
     let sum = reduce_block(s, &acc_e);
     let inv = 1.0 / sum;
     let mut mean = [0.0; 6];
@@ -908,11 +934,7 @@ fn refit_sums_in<S: Simd>(s: S, z: &Particles, weights: &mut [f64]) -> RefitSums
         *m = reduce_block(s, acc) * inv;
     }
     // Pass 2: w = e / sum, then sum w^2, max w and the lower triangle of sum w d d^T.
-    let (acc_sq, acc_max, acc_cov) = if masked {
-        second_pass::<S, true>(s, weights, &cols, inv, &mean)
-    } else {
-        second_pass::<S, false>(s, weights, &cols, inv, &mean)
-    };
+    let (acc_sq, acc_max, acc_cov) = second_pass::<S, MASKED>(s, weights, &cols, inv, &mean);
     let sum_sq = reduce_block(s, &acc_sq);
     let max_weight = {
         let mut lanes = [0.0; LANES];

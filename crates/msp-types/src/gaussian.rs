@@ -45,7 +45,7 @@ pub fn check_covariance_factored<const K: usize>(
 }
 
 /// `covariance` checked finite and symmetric (relative tolerance [`SYMMETRY_TOLERANCE`]) and
-/// exactly symmetrised, `(C + C^T) / 2`.
+/// exactly symmetrised, `(C + C^T) / 2`, which is checked finite as well.
 fn symmetrised<const K: usize>(
     field: &str,
     covariance: &SMatrix<f64, K, K>,
@@ -74,6 +74,10 @@ fn symmetrised<const K: usize>(
             reason: "not symmetric",
         });
     }
+    // Entries beyond half the largest float overflow in the sum: the symmetrised matrix must
+    // be finite too (a covariance is; its Cholesky factor could otherwise "succeed" on an
+    // infinite diagonal).
+    check_all_finite(field, symmetric.iter())?;
     Ok(symmetric)
 }
 
@@ -125,7 +129,8 @@ impl<const K: usize> Gaussian<K> {
 
     /// `N(mean, covariance)` when every eigenvalue of the (symmetrised) covariance is above
     /// `floor`, that is when `covariance - floor I` has a Cholesky factor, which for
-    /// `floor >= 0` also proves the covariance positive definite: one factorisation where
+    /// `floor >= 0` also proves the covariance positive definite (in exact arithmetic; rounding
+    /// could in principle differ for a matrix at the edge of definiteness): one factorisation where
     /// [`Gaussian::new`] after a floor's check would take two. `None` when some eigenvalue is
     /// at or below `floor` (a caller then raises them and calls [`Gaussian::new`]).
     ///
@@ -296,6 +301,23 @@ mod tests {
         );
         assert!(Gaussian::new_above(mean, Matrix2::identity(), -1.0).is_err());
         assert!(Gaussian::new_above(mean, Matrix2::identity(), f64::NAN).is_err());
+    }
+
+    /// A finite covariance whose symmetrisation overflows (entries beyond half the largest
+    /// float) is not a covariance: `new` and `new_above` refuse it, naming the entry.
+    #[test]
+    fn an_overflowing_symmetrisation_is_refused() {
+        let big = Matrix2::new(f64::MAX, 0.0, 0.0, 1.0);
+        let mean = Vector2::new(0.0, 0.0);
+        for e in [
+            Gaussian::new(mean, big).unwrap_err(),
+            Gaussian::new_above(mean, big, 0.5).unwrap_err(),
+        ] {
+            assert!(
+                matches!(&e, Error::NonFinite { field, .. } if field == "gaussian.covariance[0]"),
+                "{e:?}"
+            );
+        }
     }
 
     #[test]
