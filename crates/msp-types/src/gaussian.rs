@@ -50,22 +50,29 @@ fn symmetrised<const K: usize>(
     field: &str,
     covariance: &SMatrix<f64, K, K>,
 ) -> Result<SMatrix<f64, K, K>> {
-    check_all_finite(field, covariance.iter())?;
-    // One pass over the lower triangle: the largest magnitude, the largest asymmetry
-    // `|c_ij - c_ji|` and the symmetrised `(c_ij + c_ji) / 2` (the same values as
-    // `amax`, `(C - C^T).amax()` and `(C + C^T) * 0.5` over the whole matrix).
+    // One pass over the lower triangle: whether every entry is finite, the largest magnitude,
+    // the largest asymmetry `|c_ij - c_ji|` and the symmetrised `(c_ij + c_ji) / 2` (the same
+    // values as `amax`, `(C - C^T).amax()` and `(C + C^T) * 0.5` over the whole matrix); the
+    // errors name the first offending entry in column-major order, as `check_all_finite`
+    // does, so they are looked up again only when there is one.
+    let (mut finite, mut finite_sum) = (true, true);
     let mut largest = 0.0f64;
     let mut asymmetry = 0.0f64;
     let mut symmetric = *covariance;
     for j in 0..K {
         for i in j..K {
             let (a, b) = (covariance[(i, j)], covariance[(j, i)]);
+            finite &= a.is_finite() && b.is_finite();
             largest = largest.max(a.abs()).max(b.abs());
             asymmetry = asymmetry.max((a - b).abs());
             let m = (a + b) * 0.5;
+            finite_sum &= m.is_finite();
             symmetric[(i, j)] = m;
             symmetric[(j, i)] = m;
         }
+    }
+    if !finite {
+        check_all_finite(field, covariance.iter())?;
     }
     let scale = largest.max(f64::MIN_POSITIVE);
     if asymmetry > SYMMETRY_TOLERANCE * scale {
@@ -77,7 +84,9 @@ fn symmetrised<const K: usize>(
     // Entries beyond half the largest float overflow in the sum: the symmetrised matrix must
     // be finite too (a covariance is; its Cholesky factor could otherwise "succeed" on an
     // infinite diagonal).
-    check_all_finite(field, symmetric.iter())?;
+    if !finite_sum {
+        check_all_finite(field, symmetric.iter())?;
+    }
     Ok(symmetric)
 }
 
