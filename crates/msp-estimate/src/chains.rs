@@ -52,9 +52,7 @@ struct Ahead {
     p_squared: Lanes,
     /// `ln u` of the Metropolis test.
     ln_u: Lanes,
-    /// The jittered step's uniform in `(0, 1)` (the block's first transition's is the
-    /// block's), and `u` split as `m 2^k` with `m` in `[1, 2)` (scratch of the scalar pass).
-    unit: Lanes,
+    /// `u` split as `m 2^k` with `m` in `[1, 2)` (scratch of the scalar pass).
     mantissa: Lanes,
     exponent: Lanes,
 }
@@ -208,7 +206,9 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: Keep>(s: S, op: Run<'_, R, F>) -> Accepta
         let len = STEPS_PER_BLOCK.min(transitions - done);
         let drawn = draw_words(rng, &mut words, WORDS_PER_STEP * CHAINS * len);
         let (drawn, _) = drawn.as_chunks::<WORDS_PER_STEP>();
-        // The scalar part: the momenta (their slow paths draw on), the step's uniform and u.
+        // The scalar part: the momenta (their slow paths draw on), u, and from the block's
+        // first transition each chain's step's uniform in (0, 1).
+        let mut units = [0.0; CHAINS];
         for (step, ahead) in block[..len].iter_mut().enumerate() {
             for c in 0..CHAINS {
                 let w = &drawn[step * CHAINS + c];
@@ -217,12 +217,14 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: Keep>(s: S, op: Run<'_, R, F>) -> Accepta
                         ZigguratNormal::pair(t, u64::from_le_bytes(*word), rng);
                 }
                 let bits = u64::from_le_bytes(w[3]);
-                ahead.unit[c] = (f64::from(bits as u32) + 0.5) * (1.0 / 4_294_967_296.0);
+                if step == 0 {
+                    units[c] = (f64::from(bits as u32) + 0.5) * (1.0 / 4_294_967_296.0);
+                }
                 (ahead.mantissa[c], ahead.exponent[c]) = split_uniform((bits >> 32) as u32);
             }
         }
         // The vector part of what does not depend on the states.
-        let trajectory = trajectory(s, config, &block[0].unit);
+        let trajectory = trajectory(s, config, &units);
         for ahead in &mut block[..len] {
             coefficients(s, ahead);
         }

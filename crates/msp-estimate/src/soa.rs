@@ -517,8 +517,7 @@ impl WithSimd for ExpWeights<'_> {
         for (w, l) in w_pairs.iter_mut().zip(l_pairs) {
             let d0 = s.sub_f64s(l[0], max);
             let d1 = s.sub_f64s(l[1], max);
-            let (e0, e1) = weight_lanes2(s, d0, d1);
-            *w = [e0, e1];
+            *w = weight_lanes_n(s, [d0, d1]);
         }
         for (w, &l) in w_rest.iter_mut().zip(l_rest) {
             *w = weight_lanes(s, s.sub_f64s(l, max));
@@ -531,25 +530,24 @@ impl WithSimd for ExpWeights<'_> {
 }
 
 /// `exp(d)` for `d > NEGLIGIBLE_LOG_RATIO`, else 0 (NaN and `-inf` too), lane by lane:
-/// [`exp_lanes`] behind the threshold.
+/// [`exp_lanes_n`] behind the threshold.
 #[inline(always)]
 pub(crate) fn weight_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
-    let keep = s.greater_than_f64s(d, s.splat_f64s(crate::weights::NEGLIGIBLE_LOG_RATIO));
-    s.select_f64s(keep, exp_lanes(s, d), s.splat_f64s(0.0))
+    let [w] = weight_lanes_n(s, [d]);
+    w
 }
 
-/// [`weight_lanes`] of two vectors, their operations interleaved.
+/// [`weight_lanes`] of `N` vectors, their operations interleaved (the same on each).
 #[inline(always)]
-fn weight_lanes2<S: Simd>(s: S, d0: S::f64s, d1: S::f64s) -> (S::f64s, S::f64s) {
+fn weight_lanes_n<S: Simd, const N: usize>(s: S, d: [S::f64s; N]) -> [S::f64s; N] {
     let threshold = s.splat_f64s(crate::weights::NEGLIGIBLE_LOG_RATIO);
-    let keep0 = s.greater_than_f64s(d0, threshold);
-    let keep1 = s.greater_than_f64s(d1, threshold);
-    let [e0, e1] = exp_lanes_n(s, [d0, d1]);
-    let zero = s.splat_f64s(0.0);
-    (
-        s.select_f64s(keep0, e0, zero),
-        s.select_f64s(keep1, e1, zero),
-    )
+    let e = exp_lanes_n(s, d);
+    let mut w = e;
+    for i in 0..N {
+        let keep = s.greater_than_f64s(d[i], threshold);
+        w[i] = s.select_f64s(keep, e[i], s.splat_f64s(0.0));
+    }
+    w
 }
 
 /// `exp(d)` on `[-37, 0]` (the normalised log-weights), lane by lane, the same operations on
@@ -561,14 +559,8 @@ fn weight_lanes2<S: Simd>(s: S, d0: S::f64s, d1: S::f64s) -> (S::f64s, S::f64s) 
 /// rounded value (tested against libm; `tools/weight_exp_accuracy.py` against a 120-bit
 /// reference on 220 005 points: 0.6 % are 2 ulp from it, the exact value within 2.05 ulp,
 /// where Horner's form stayed within 1.09); `exp(0) = 1` exactly.
-/// Outside `[-37, 0]` the result is unspecified.
-#[inline(always)]
-pub(crate) fn exp_lanes<S: Simd>(s: S, d: S::f64s) -> S::f64s {
-    let [e] = exp_lanes_n(s, [d]);
-    e
-}
-
-/// [`exp_lanes`] of `N` vectors, step by step across them (the same operations on each).
+/// Outside `[-37, 0]` the result is unspecified. `N` vectors at a time, step by step across
+/// them (the same operations on each).
 #[inline(always)]
 fn exp_lanes_n<S: Simd, const N: usize>(s: S, d: [S::f64s; N]) -> [S::f64s; N] {
     /// `1.5 * 2^52`: adding it rounds to an integer in the low mantissa bits.
