@@ -14,7 +14,7 @@ use msp_types::{FeatureBelief, FeatureCovariance, FeatureVector};
 
 use crate::error::Result;
 use crate::particle;
-use crate::refit::floor_covariance;
+use crate::refit::floored_gaussian;
 
 /// The exact update of one reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,13 +92,12 @@ pub fn gaussian_reading(
     }
     let rest = FeatureCovariance::identity() - gain;
     let joseph = rest * p * rest.transpose() + gain * sigma * gain.transpose();
-    let covariance = floor_covariance(&((joseph + joseph.transpose()) * 0.5), floor_std)?;
     let ln_det = |l: &FeatureCovariance| 2.0 * l.diagonal().iter().map(|d| d.ln()).sum::<f64>();
     let ln_det_s = sigma.cholesky().map_or(f64::NAN, |c| ln_det(&c.l()));
     // The evidence under the prior the reading was taken with (the widened one, if widened).
     let m2_used = innovation.dot(&total.solve(&innovation)).max(0.0);
     let log_evidence = 0.5 * (ln_det_s - ln_det(&total.l())) - 0.5 * m2_used;
-    let belief = FeatureBelief::new(mean, covariance)?;
+    let belief = floored_gaussian(mean, &((joseph + joseph.transpose()) * 0.5), floor_std)?;
     msp_types::error::check_finite("estimator.log_normaliser", log_evidence)?;
     Ok(Some(GaussianUpdate {
         belief,

@@ -302,7 +302,7 @@ pub fn refit<const K: usize>(
 /// case: a factor of `cov - floor_std^2 I` implies one of `cov` in exact arithmetic, which
 /// rounding could in principle contradict for a matrix at the edge of definiteness, where
 /// `Gaussian::new` alone would have refused `cov`.
-fn floored_gaussian<const K: usize>(
+pub(crate) fn floored_gaussian<const K: usize>(
     mean: SVector<f64, K>,
     cov: &SMatrix<f64, K, K>,
     floor_std: f64,

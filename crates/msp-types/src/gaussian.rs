@@ -20,7 +20,19 @@ pub fn check_covariance<const K: usize>(
     field: &str,
     covariance: &SMatrix<f64, K, K>,
 ) -> Result<SMatrix<f64, K, K>> {
-    check_covariance_factored(field, covariance).map(|(c, _)| c)
+    let covariance = symmetrised(field, covariance)?;
+    if covariance.cholesky().is_none() {
+        return Err(not_positive_definite(field));
+    }
+    Ok(covariance)
+}
+
+/// The error of a symmetric covariance without a Cholesky factor.
+fn not_positive_definite(field: &str) -> Error {
+    Error::NotPositiveDefinite {
+        field: field.into(),
+        reason: "no Cholesky factor (an eigenvalue is <= 0)",
+    }
 }
 
 /// [`check_covariance`], also returning the lower Cholesky factor `L` (`L L^T` the
@@ -36,10 +48,7 @@ pub fn check_covariance_factored<const K: usize>(
 ) -> Result<(SMatrix<f64, K, K>, SMatrix<f64, K, K>)> {
     let covariance = symmetrised(field, covariance)?;
     let Some(factor) = covariance.cholesky() else {
-        return Err(Error::NotPositiveDefinite {
-            field: field.into(),
-            reason: "no Cholesky factor (an eigenvalue is <= 0)",
-        });
+        return Err(not_positive_definite(field));
     };
     Ok((covariance, factor.l()))
 }
