@@ -20,11 +20,48 @@ pub fn check_covariance<const K: usize>(
     field: &str,
     covariance: &SMatrix<f64, K, K>,
 ) -> Result<SMatrix<f64, K, K>> {
-    let covariance = symmetrised(field, covariance)?;
-    if covariance.cholesky().is_none() {
+    let mut symmetric = SMatrix::zeros();
+    symmetrise_into(field, covariance, &mut symmetric)?;
+    let mut factor = symmetric;
+    if !factor_in_place(&mut factor) {
         return Err(not_positive_definite(field));
     }
-    Ok(covariance)
+    Ok(symmetric)
+}
+
+/// Factors `m` in place into its lower Cholesky factor `L` (`L L^T = m`; only the lower
+/// triangle is read, and the upper one is set to zero), or returns `false` (`m` then
+/// partly factored) where a pivot is zero, negative or NaN: the floating-point operations of
+/// nalgebra's `Cholesky::new` in its order, so its `l()` bit for bit (tested), without the
+/// copies of the matrix that its generic code makes.
+fn factor_in_place<const K: usize>(m: &mut SMatrix<f64, K, K>) -> bool {
+    for j in 0..K {
+        // Column j less the columns before it, from its diagonal down (nalgebra's `axpy` with
+        // `a = -m[(j, k)]`: `a x + y`, the same sum as `y + a x`).
+        for k in 0..j {
+            let a = -m[(j, k)];
+            for i in j..K {
+                m[(i, j)] += a * m[(i, k)];
+            }
+        }
+        let pivot = m[(j, j)];
+        // nalgebra refuses a zero pivot and one without a real square root (`try_sqrt`:
+        // negative or NaN).
+        if pivot <= 0.0 || pivot.is_nan() {
+            return false;
+        }
+        let root = pivot.sqrt();
+        m[(j, j)] = root;
+        for i in j + 1..K {
+            m[(i, j)] /= root;
+        }
+    }
+    for j in 1..K {
+        for i in 0..j {
+            m[(i, j)] = 0.0;
+        }
+    }
+    true
 }
 
 /// The error of a symmetric covariance without a Cholesky factor.
@@ -46,19 +83,35 @@ pub fn check_covariance_factored<const K: usize>(
     field: &str,
     covariance: &SMatrix<f64, K, K>,
 ) -> Result<(SMatrix<f64, K, K>, SMatrix<f64, K, K>)> {
-    let covariance = symmetrised(field, covariance)?;
-    let Some(factor) = covariance.cholesky() else {
+    let mut out = (SMatrix::zeros(), SMatrix::zeros());
+    symmetrise_and_factor(field, covariance, &mut out.0, &mut out.1)?;
+    Ok(out)
+}
+
+/// [`check_covariance_factored`] in place: the symmetrised covariance into `symmetric`, its
+/// lower Cholesky factor into `factor`.
+fn symmetrise_and_factor<const K: usize>(
+    field: &str,
+    covariance: &SMatrix<f64, K, K>,
+    symmetric: &mut SMatrix<f64, K, K>,
+    factor: &mut SMatrix<f64, K, K>,
+) -> Result<()> {
+    symmetrise_into(field, covariance, symmetric)?;
+    *factor = *symmetric;
+    if !factor_in_place(factor) {
         return Err(not_positive_definite(field));
-    };
-    Ok((covariance, factor.l()))
+    }
+    Ok(())
 }
 
 /// `covariance` checked finite and symmetric (relative tolerance [`SYMMETRY_TOLERANCE`]) and
-/// exactly symmetrised, `(C + C^T) / 2`, which is checked finite as well.
-fn symmetrised<const K: usize>(
+/// exactly symmetrised into `symmetric`, `(C + C^T) / 2`, which is checked finite as well.
+/// (Written in place: a returned matrix would be copied out of the `Result`.)
+fn symmetrise_into<const K: usize>(
     field: &str,
     covariance: &SMatrix<f64, K, K>,
-) -> Result<SMatrix<f64, K, K>> {
+    symmetric: &mut SMatrix<f64, K, K>,
+) -> Result<()> {
     // One pass over the lower triangle: whether every entry is finite, the largest magnitude,
     // the largest asymmetry `|c_ij - c_ji|` and the symmetrised `(c_ij + c_ji) / 2` (the same
     // values as `amax`, `(C - C^T).amax()` and `(C + C^T) * 0.5` over the whole matrix); the
@@ -67,13 +120,17 @@ fn symmetrised<const K: usize>(
     let (mut finite, mut finite_sum) = (true, true);
     let mut largest = 0.0f64;
     let mut asymmetry = 0.0f64;
-    let mut symmetric = *covariance;
     for j in 0..K {
         for i in j..K {
             let (a, b) = (covariance[(i, j)], covariance[(j, i)]);
             finite &= a.is_finite() && b.is_finite();
-            largest = largest.max(a.abs()).max(b.abs());
-            asymmetry = asymmetry.max((a - b).abs());
+            // Selects, not `f64::max` (whose NaN rule makes a serial chain of three
+            // instructions per comparison): a NaN is an error below anyway, and the largest
+            // of finite values does not depend on the comparisons' order.
+            let size = if a.abs() > b.abs() { a.abs() } else { b.abs() };
+            largest = if size > largest { size } else { largest };
+            let gap = (a - b).abs();
+            asymmetry = if gap > asymmetry { gap } else { asymmetry };
             let m = (a + b) * 0.5;
             finite_sum &= m.is_finite();
             symmetric[(i, j)] = m;
@@ -96,7 +153,7 @@ fn symmetrised<const K: usize>(
     if !finite_sum {
         check_all_finite(field, symmetric.iter())?;
     }
-    Ok(symmetric)
+    Ok(())
 }
 
 /// A `K`-dimensional Gaussian with a symmetric positive definite covariance.
@@ -168,9 +225,13 @@ impl<const K: usize> Gaussian<K> {
             });
         }
         check_all_finite("gaussian.mean", mean.iter())?;
-        let covariance = symmetrised("gaussian.covariance", &covariance)?;
-        let shifted = covariance - SMatrix::<f64, K, K>::identity() * floor;
-        Ok(shifted.cholesky().map(|_| Self { mean, covariance }))
+        let mut out = Self {
+            mean,
+            covariance: SMatrix::zeros(),
+        };
+        symmetrise_into("gaussian.covariance", &covariance, &mut out.covariance)?;
+        let mut shifted = out.covariance - SMatrix::<f64, K, K>::identity() * floor;
+        Ok(factor_in_place(&mut shifted).then_some(out))
     }
 
     /// A Gaussian with independent components of the given standard deviations.
@@ -227,15 +288,20 @@ impl<const K: usize> Gaussian<K> {
         &self,
         extra: &SMatrix<f64, K, K>,
     ) -> Result<(Self, SMatrix<f64, K, K>)> {
-        let (covariance, factor) =
-            check_covariance_factored("gaussian.covariance", &(self.covariance + extra))?;
-        Ok((
+        let mut out = (
             Self {
                 mean: self.mean,
-                covariance,
+                covariance: SMatrix::zeros(),
             },
-            factor,
-        ))
+            SMatrix::zeros(),
+        );
+        symmetrise_and_factor(
+            "gaussian.covariance",
+            &(self.covariance + extra),
+            &mut out.0.covariance,
+            &mut out.1,
+        )?;
+        Ok(out)
     }
 }
 
@@ -243,6 +309,71 @@ impl<const K: usize> Gaussian<K> {
 mod tests {
     use super::*;
     use nalgebra::{Matrix2, Vector2};
+
+    /// The factor is nalgebra's `cholesky().l()` bit for bit, and refused exactly where
+    /// nalgebra refuses one: positive definite matrices over twelve orders of magnitude,
+    /// nearly singular and indefinite ones, zero, negative and non-finite pivots, an
+    /// asymmetric upper triangle (never read), at K = 1, 2, 4 and 6.
+    fn factor_is_nalgebras<const K: usize>(matrix: SMatrix<f64, K, K>) {
+        let mut factor = matrix;
+        let ours = factor_in_place(&mut factor).then_some(factor);
+        let theirs = matrix.cholesky().map(|c| c.l());
+        match (ours, theirs) {
+            (Some(a), Some(b)) => {
+                let bits = |m: SMatrix<f64, K, K>| m.map(f64::to_bits);
+                assert_eq!(bits(a), bits(b), "{matrix}");
+            }
+            (None, None) => {}
+            (a, b) => panic!("{matrix}: ours {a:?}, nalgebra's {b:?}"),
+        }
+    }
+
+    fn factors_for<const K: usize>(next: &mut impl FnMut() -> f64) {
+        for case in 0..600 {
+            let a = SMatrix::<f64, K, K>::from_fn(|_, _| next());
+            let scale = 10f64.powi(case % 13 - 9);
+            let spd = (a * a.transpose() + SMatrix::identity() * 1e-3) * scale;
+            factor_is_nalgebras(spd);
+            // Rank one less, up to rounding: pivots near zero, of either sign.
+            let v = SMatrix::<f64, K, 1>::from_fn(|_, _| next());
+            factor_is_nalgebras(v * v.transpose() * scale);
+            // Indefinite: a shifted spectrum.
+            factor_is_nalgebras(spd - SMatrix::identity() * (next() + 0.5) * scale);
+            // The upper triangle is never read.
+            let mut upper = spd;
+            if K > 1 {
+                upper[(0, K - 1)] = next();
+            }
+            factor_is_nalgebras(upper);
+        }
+        for special in [0.0, -0.0, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for j in 0..K {
+                let mut m = SMatrix::<f64, K, K>::identity();
+                m[(j, j)] = special;
+                factor_is_nalgebras(m);
+                if j + 1 < K {
+                    let mut m = SMatrix::<f64, K, K>::identity();
+                    m[(j + 1, j)] = special;
+                    factor_is_nalgebras(m);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_factor_is_nalgebras_bit_for_bit() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        factors_for::<1>(&mut next);
+        factors_for::<2>(&mut next);
+        factors_for::<4>(&mut next);
+        factors_for::<6>(&mut next);
+    }
 
     /// The one-pass check gives what the matrix expressions give: the symmetrised matrix bit
     /// for bit and the same verdict on symmetry, for symmetric, nearly symmetric and
