@@ -81,8 +81,8 @@ pub struct Estimator {
     /// The particles of the last update, coordinate-major (the loops over particles run on
     /// this layout).
     particles: Particles,
-    /// The whitened states `u` of the last HMC update (`z = mu + L u`; exact draws need none).
-    normals: Particles,
+    /// The sampler's buffers: HMC's whitened states, exact draws' block.
+    draws: sampling::DrawBuffers,
     /// The particles as feature vectors, built from `particles` on the first call of
     /// [`Estimator::particles`] after an update (or for a user likelihood).
     particles_aos: OnceCell<Vec<FeatureVector>>,
@@ -152,7 +152,7 @@ impl Estimator {
             config,
             sigma_delta,
             particles: Particles::zeros(n),
-            normals: Particles::zeros(n),
+            draws: sampling::DrawBuffers::new(n),
             particles_aos: OnceCell::new(),
             particles_aos_spare: Cell::new(Vec::with_capacity(n)),
             cosines: vec![0.0; n],
@@ -347,7 +347,7 @@ impl Estimator {
             &lower,
             &self.config.sampler,
             rng,
-            &mut self.normals,
+            &mut self.draws,
             &mut self.particles,
         );
         let integration: Integration = self.config.integration;

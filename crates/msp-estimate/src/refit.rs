@@ -244,6 +244,7 @@ pub(crate) fn combine_lanes(s: [f64; LANES]) -> f64 {
 /// [`normalise_and_refit`] on the estimator's coordinate-major particles, with the same
 /// operations in the same order (so a bit-identical result), whole vectors of particles at a
 /// time.
+#[inline]
 pub(crate) fn normalise_and_refit_soa(
     simd: crate::soa::Dispatch,
     particles: &crate::soa::Particles,
@@ -302,6 +303,7 @@ pub fn refit<const K: usize>(
 /// case: a factor of `cov - floor_std^2 I` implies one of `cov` in exact arithmetic, which
 /// rounding could in principle contradict for a matrix at the edge of definiteness, where
 /// `Gaussian::new` alone would have refused `cov`.
+#[inline]
 pub(crate) fn floored_gaussian<const K: usize>(
     mean: SVector<f64, K>,
     cov: &SMatrix<f64, K, K>,

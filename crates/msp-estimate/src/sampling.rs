@@ -377,24 +377,46 @@ pub fn draw<R: Rng + ?Sized>(
     }
 }
 
+/// The buffers of [`draw_soa`], allocated once for `N` particles.
+#[derive(Debug)]
+pub(crate) struct DrawBuffers {
+    /// The whitened states `u` of the last HMC update (`z = mu + L u`; exact draws need
+    /// none).
+    normals: crate::soa::Particles,
+    /// The words and normals of one block of exact draws.
+    block: Box<crate::soa::DrawBlock>,
+}
+
+impl DrawBuffers {
+    /// Buffers for `n` particles.
+    pub(crate) fn new(n: usize) -> Self {
+        Self {
+            normals: crate::soa::Particles::zeros(n),
+            block: crate::soa::DrawBlock::new(),
+        }
+    }
+}
+
 /// [`draw`] into the estimator's coordinate-major particles `z` (HMC's whitened states go
-/// through `u`; exact draws are mapped a block at a time and need no `u`): the same random
-/// words in the same order and the same operations, so the same particles bit for bit.
+/// through `buffers`' normals; exact draws are mapped a block at a time, in its block): the
+/// same random words in the same order and the same operations, so the same particles bit
+/// for bit.
 pub(crate) fn draw_soa<R: Rng + ?Sized>(
     simd: crate::soa::Dispatch,
     mean: &SVector<f64, 6>,
     lower: &SMatrix<f64, 6, 6>,
     config: &SamplerConfig,
     rng: &mut R,
-    u: &mut crate::soa::Particles,
+    buffers: &mut DrawBuffers,
     z: &mut crate::soa::Particles,
 ) -> Option<f64> {
     match config.kind {
         SamplerKind::Exact => {
-            crate::soa::draw_exact(simd, mean, lower, rng, z);
+            crate::soa::draw_exact(simd, mean, lower, rng, &mut buffers.block, z);
             None
         }
         SamplerKind::Hmc => {
+            let u = &mut buffers.normals;
             let n = u.len();
             let cols = crate::chains::Columns(u.columns_mut());
             let rate = crate::chains::run(simd, config, rng, n, cols).rate();

@@ -101,23 +101,45 @@ impl Particles {
     }
 }
 
+/// The buffers of one block of exact draws: its random words and its normals,
+/// coordinate-major. Kept between updates (in the estimator, allocated once), so that a draw
+/// neither clears nor allocates them.
+#[derive(Debug, Clone)]
+pub(crate) struct DrawBlock {
+    words: [[u8; 8]; 3 * PAIRS_PER_BLOCK],
+    normals: [[f64; PAIRS_PER_BLOCK]; 6],
+}
+
+impl DrawBlock {
+    /// Zeroed buffers, on the heap.
+    pub(crate) fn new() -> Box<Self> {
+        Box::new(Self {
+            words: [[0; 8]; 3 * PAIRS_PER_BLOCK],
+            normals: [[0.0; PAIRS_PER_BLOCK]; 6],
+        })
+    }
+}
+
 /// Exact draws `z = mu + L u`, `u ~ N(0, I)`, for every particle of `z`, drawing from `rng`
 /// in exactly the order of [`crate::sampling::draw_exact`]: per block of [`PAIRS_PER_BLOCK`]
 /// particles their three words each by one `fill_bytes`, then what the block's rare slow
 /// paths take; each block is mapped (the operations of [`crate::sampling::affine_lower`],
 /// `z_i = mu_i + L_i0 u_0 + ... + L_ii u_i` summed left to right, the lower triangle of
-/// `lower` read) while its normals are in the cache, so that they never go through memory.
+/// `lower` read) while its normals are in the cache (in `block`), so that they never go
+/// through memory.
 pub(crate) fn draw_exact<R: Rng + ?Sized>(
     simd: Dispatch,
     mean: &Vector6<f64>,
     lower: &Matrix6<f64>,
     rng: &mut R,
+    block: &mut DrawBlock,
     z: &mut Particles,
 ) {
     simd.run(DrawExact {
         mean,
         lower,
         rng,
+        block,
         z,
     });
 }
@@ -126,6 +148,7 @@ struct DrawExact<'a, R: ?Sized> {
     mean: &'a Vector6<f64>,
     lower: &'a Matrix6<f64>,
     rng: &'a mut R,
+    block: &'a mut DrawBlock,
     z: &'a mut Particles,
 }
 
@@ -138,19 +161,19 @@ impl<R: Rng + ?Sized> WithSimd for DrawExact<'_, R> {
             mean,
             lower,
             rng,
+            block,
             z,
         } = self;
         let n = z.len();
         let mut z = z.columns_mut();
         let t = crate::normal::tables();
-        let mut buffer = [[0u8; 8]; 3 * PAIRS_PER_BLOCK];
-        let mut u = [[0.0; PAIRS_PER_BLOCK]; 6];
+        let DrawBlock { words, normals: u } = block;
         let mut start = 0;
         while start < n {
             let len = PAIRS_PER_BLOCK.min(n - start);
-            let words = draw_words(rng, &mut buffer, 3 * len);
+            let words = draw_words(rng, words, 3 * len);
             let (words, _) = words.as_chunks::<3>();
-            let [u0, u1, u2, u3, u4, u5] = &mut u;
+            let [u0, u1, u2, u3, u4, u5] = &mut *u;
             for (k, w) in words.iter().enumerate() {
                 (u0[k], u1[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[0]), rng);
                 (u2[k], u3[k]) = ZigguratNormal::pair(t, u64::from_le_bytes(w[1]), rng);
@@ -647,11 +670,11 @@ pub(crate) struct RefitSums {
 impl RefitSums {
     /// Whether every sum is finite.
     pub(crate) fn is_finite(&self) -> bool {
-        self.sum.is_finite()
-            && self.mean.iter().all(|v| v.is_finite())
-            && self.cov.iter().all(|v| v.is_finite())
-            && self.sum_sq.is_finite()
-            && self.max_weight.is_finite()
+        // Without early exits (they are almost always finite): one pass of bitwise ands.
+        let finite = |values: &[f64]| values.iter().fold(true, |all, v| all & v.is_finite());
+        finite(&[self.sum, self.sum_sq, self.max_weight])
+            & finite(self.mean.as_slice())
+            & finite(self.cov.as_slice())
     }
 }
 

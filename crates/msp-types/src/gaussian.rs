@@ -118,25 +118,37 @@ fn symmetrise_into<const K: usize>(
     // errors name the first offending entry in column-major order, as `check_all_finite`
     // does, so they are looked up again only when there is one.
     let (mut finite, mut finite_sum) = (true, true);
-    let mut largest = 0.0f64;
-    let mut asymmetry = 0.0f64;
+    // Per row: the largest magnitude and asymmetry of its entries so far, so that the
+    // comparisons form K short chains rather than one long one.
+    let mut largest = [0.0f64; K];
+    let mut asymmetry = [0.0f64; K];
     for j in 0..K {
         for i in j..K {
             let (a, b) = (covariance[(i, j)], covariance[(j, i)]);
-            finite &= a.is_finite() && b.is_finite();
-            // Selects, not `f64::max` (whose NaN rule makes a serial chain of three
-            // instructions per comparison): a NaN is an error below anyway, and the largest
-            // of finite values does not depend on the comparisons' order.
+            finite &= a.is_finite() & b.is_finite();
+            // Selects, not `f64::max` (whose NaN rule takes three instructions per
+            // comparison): a NaN is an error below anyway, and the largest of finite values
+            // does not depend on the order of the comparisons.
             let size = if a.abs() > b.abs() { a.abs() } else { b.abs() };
-            largest = if size > largest { size } else { largest };
+            largest[i] = if size > largest[i] { size } else { largest[i] };
             let gap = (a - b).abs();
-            asymmetry = if gap > asymmetry { gap } else { asymmetry };
+            asymmetry[i] = if gap > asymmetry[i] {
+                gap
+            } else {
+                asymmetry[i]
+            };
             let m = (a + b) * 0.5;
             finite_sum &= m.is_finite();
             symmetric[(i, j)] = m;
             symmetric[(j, i)] = m;
         }
     }
+    let largest = largest
+        .into_iter()
+        .fold(0.0, |m, x| if x > m { x } else { m });
+    let asymmetry = asymmetry
+        .into_iter()
+        .fold(0.0, |m, x| if x > m { x } else { m });
     if !finite {
         check_all_finite(field, covariance.iter())?;
     }
