@@ -1,13 +1,17 @@
 //! `cargo xtask bench [FILTER]`: runs the workspace's criterion benchmarks with short timings and
-//! writes their medians to `target/msp-bench.json`, the figures `docs/performance.md` quotes,
-//! with the wall times of the quick matrix (median of five) and of the default matrix (one
-//! run) as `matrix/quick` and `matrix/default` (`n`: the matrix's runs).
+//! writes their medians and least times to `target/msp-bench.json`, the figures
+//! `docs/performance.md` quotes, with the wall times of the quick matrix (median and least of
+//! five) and of the default matrix (one run) as `matrix/quick` and `matrix/default` (`n`: the
+//! matrix's runs).
 //!
 //! The medians are read from criterion's saved estimates, `<criterion>/<dir>/new/estimates.json`
 //! (`median.point_estimate`, in ns), with the benchmark's id from `new/benchmark.json`
-//! (`full_id`; the directory names are sanitised, so the path is never parsed). Only results
-//! written by this run count: an `estimates.json` older than the run's start is skipped, so a
-//! stale figure never leaks into the file.
+//! (`full_id`; the directory names are sanitised, so the path is never parsed). The least time
+//! is the least of criterion's samples, `new/sample.json` (`times[i] / iters[i]`: each sample
+//! the mean of many consecutive iterations), the figure that a shared machine's noise leaves
+//! alone where it moves the median. Only results written by this run count: an
+//! `estimates.json` older than the run's start is skipped, so a stale figure never leaks into
+//! the file.
 
 use std::fmt::Write as _;
 use std::fs;
@@ -76,6 +80,8 @@ pub(crate) struct Entry {
     n: Option<u64>,
     /// Criterion's median estimate, ns.
     median_ns: f64,
+    /// The least of criterion's sample means, ns (of the timed runs, for the matrices).
+    least_ns: f64,
 }
 
 /// The task: run the benchmarks, collect this run's medians, check the required ids, write
@@ -148,15 +154,21 @@ fn matrix_times() -> Result<Vec<Entry>, String> {
     }
     quick.sort_by(f64::total_cmp);
     let (default_runs, default_ns) = time(config::DEFAULT_MATRIX, "scenarios/default.toml")?;
-    let entry = |id: &str, n: usize, median_ns: f64| Entry {
+    let entry = |id: &str, n: usize, median_ns: f64, least_ns: f64| Entry {
         id: id.to_owned(),
         name: id.to_owned(),
         n: Some(n as u64),
         median_ns,
+        least_ns,
     };
     Ok(vec![
-        entry("matrix/quick", quick_runs, quick[QUICK_MATRIX_RUNS / 2]),
-        entry("matrix/default", default_runs, default_ns),
+        entry(
+            "matrix/quick",
+            quick_runs,
+            quick[QUICK_MATRIX_RUNS / 2],
+            quick[0],
+        ),
+        entry("matrix/default", default_runs, default_ns, default_ns),
     ])
 }
 
@@ -242,6 +254,7 @@ pub(crate) fn collect(criterion: &Path, start: SystemTime) -> Result<Vec<Entry>,
                 estimates.display()
             ));
         }
+        let least_ns = least_sample(&dir.join("sample.json"))?;
         if let Some(other) = entries.iter().find(|e| e.id == id) {
             return Err(format!(
                 "{}: id `{id}` appears twice in this run (also {} ns)",
@@ -255,10 +268,46 @@ pub(crate) fn collect(criterion: &Path, start: SystemTime) -> Result<Vec<Entry>,
             name,
             n,
             median_ns,
+            least_ns,
         });
     }
     entries.sort_by(|a, b| a.name.cmp(&b.name).then(a.n.cmp(&b.n)));
     Ok(entries)
+}
+
+/// The least per-iteration time of criterion's samples (`times[i] / iters[i]`, ns) in
+/// `sample.json`; an error naming the file when it is unreadable, the two arrays are missing,
+/// empty or of different lengths, or a sample is not a positive time.
+fn least_sample(path: &Path) -> Result<f64, String> {
+    let sample = read_json(path)?;
+    let array = |key: &str| -> Result<Vec<f64>, String> {
+        sample
+            .get(key)
+            .and_then(Value::as_array)
+            .and_then(|a| a.iter().map(Value::as_f64).collect::<Option<Vec<f64>>>())
+            .ok_or_else(|| format!("{}: no number array `{key}`", path.display()))
+    };
+    let (iters, times) = (array("iters")?, array("times")?);
+    if iters.is_empty() || iters.len() != times.len() {
+        return Err(format!(
+            "{}: `iters` ({}) and `times` ({}) are not samples of one run",
+            path.display(),
+            iters.len(),
+            times.len()
+        ));
+    }
+    let mut least = f64::INFINITY;
+    for (i, (&n, &t)) in iters.iter().zip(&times).enumerate() {
+        let per = t / n;
+        if !(n > 0.0 && per.is_finite() && per > 0.0) {
+            return Err(format!(
+                "{}: sample {i} ({t} ns over {n} iterations) is not a positive time",
+                path.display()
+            ));
+        }
+        least = least.min(per);
+    }
+    Ok(least)
 }
 
 /// Collects every `new` directory holding an `estimates.json` below `dir` (criterion nests
@@ -318,17 +367,18 @@ pub(crate) fn check_required(entries: &[Entry], filter: Option<&str>) -> Result<
     }
 }
 
-/// The output file: a JSON list of `{"name", "n", "median_ns"}`, one object a line, keys in
-/// that order.
+/// The output file: a JSON list of `{"name", "n", "median_ns", "least_ns"}`, one object a
+/// line, keys in that order.
 pub(crate) fn to_json(entries: &[Entry]) -> String {
     let lines: Vec<String> = entries
         .iter()
         .map(|e| {
             format!(
-                r#"  {{"name": {}, "n": {}, "median_ns": {}}}"#,
+                r#"  {{"name": {}, "n": {}, "median_ns": {}, "least_ns": {}}}"#,
                 Value::from(e.name.as_str()),
                 e.n.map_or(Value::Null, Value::from),
-                Value::from(e.median_ns)
+                Value::from(e.median_ns),
+                Value::from(e.least_ns)
             )
         })
         .collect();
@@ -339,7 +389,7 @@ pub(crate) fn to_json(entries: &[Entry]) -> String {
     }
 }
 
-/// The printed table: name, n, median with a unit.
+/// The printed table: name, n, median and least time with a unit.
 pub(crate) fn table(entries: &[Entry]) -> String {
     let width = entries
         .iter()
@@ -347,10 +397,19 @@ pub(crate) fn table(entries: &[Entry]) -> String {
         .chain([4])
         .max()
         .unwrap_or(4);
-    let mut s = format!("{:width$}  {:>5}  {:>10}\n", "name", "n", "median");
+    let mut s = format!(
+        "{:width$}  {:>5}  {:>10}  {:>10}\n",
+        "name", "n", "median", "least"
+    );
     for e in entries {
         let n = e.n.map_or_else(|| "-".to_owned(), |n| n.to_string());
-        let _ = writeln!(s, "{:width$}  {n:>5}  {:>10}", e.name, human(e.median_ns));
+        let _ = writeln!(
+            s,
+            "{:width$}  {n:>5}  {:>10}  {:>10}",
+            e.name,
+            human(e.median_ns),
+            human(e.least_ns)
+        );
     }
     s
 }
@@ -412,6 +471,14 @@ mod tests {
         );
         fs::write(new.join("benchmark.json"), &benchmark).unwrap();
         fs::write(new.join("estimates.json"), &estimates).unwrap();
+        // Three samples of 10, 20 and 30 iterations; the least mean is the median's 0.9.
+        let sample = format!(
+            r#"{{"sampling_mode":"Linear","iters":[10.0,20.0,30.0],"times":[{},{},{}]}}"#,
+            10.0 * median,
+            20.0 * median * 0.9,
+            30.0 * median * 1.2
+        );
+        fs::write(new.join("sample.json"), sample).unwrap();
         let base = root.join(dir).join("base");
         fs::create_dir_all(&base).unwrap();
         fs::write(base.join("benchmark.json"), &benchmark).unwrap();
@@ -516,6 +583,13 @@ mod tests {
             exact,
             [(Some(256), 102.0), (Some(1000), 103.0), (Some(4096), 104.0)]
         );
+        // The least of the sample means (20 samples' 0.9 of the median).
+        for e in &entries {
+            assert!(
+                (e.least_ns - 0.9 * e.median_ns).abs() < 1e-9 * e.median_ns,
+                "{e:?}"
+            );
+        }
         let cycle = entries.iter().find(|e| e.name == "msp/cycle").unwrap();
         assert_eq!((cycle.n, cycle.median_ns), (Some(1000), 112.0));
         let two = entries
@@ -606,6 +680,30 @@ mod tests {
         fs::remove_file(&benchmark).unwrap();
         let err = collect(&dir.0, before_now()).unwrap_err();
         assert!(err.contains(&benchmark.display().to_string()), "{err}");
+        write_result(&dir.0, "plant_step_free", "plant/step/free", 129.0, false);
+        collect(&dir.0, before_now()).unwrap();
+
+        // The samples: missing, malformed, of two lengths, empty, or not a positive time.
+        let sample = dir.0.join("correct_step").join("new").join("sample.json");
+        for (text, needle) in [
+            (r#"{"iters":[1.0]}"#, "`times`"),
+            (r#"{"iters":[1.0],"times":["a"]}"#, "`times`"),
+            (
+                r#"{"iters":[1.0,2.0],"times":[3.0]}"#,
+                "not samples of one run",
+            ),
+            (r#"{"iters":[],"times":[]}"#, "not samples of one run"),
+            (r#"{"iters":[0.0],"times":[3.0]}"#, "sample 0"),
+            (r#"{"iters":[1.0,2.0],"times":[3.0,-1.0]}"#, "sample 1"),
+        ] {
+            fs::write(&sample, text).unwrap();
+            let err = collect(&dir.0, before_now()).unwrap_err();
+            assert!(err.contains(&sample.display().to_string()), "{err}");
+            assert!(err.contains(needle), "{text}: {err}");
+        }
+        fs::remove_file(&sample).unwrap();
+        let err = collect(&dir.0, before_now()).unwrap_err();
+        assert!(err.contains(&sample.display().to_string()), "{err}");
 
         // A criterion directory that does not exist yet holds no results (no benchmark ran).
         assert_eq!(
@@ -615,19 +713,21 @@ mod tests {
     }
 
     #[test]
-    fn json_has_name_n_and_median() {
+    fn json_has_name_n_median_and_least() {
         let entries = [
             Entry {
                 id: "estimate/update/hmc/1000".into(),
                 name: "estimate/update/hmc".into(),
                 n: Some(1000),
                 median_ns: 76_400.5,
+                least_ns: 70_260.0,
             },
             Entry {
                 id: "evidence/combine/2".into(),
                 name: "evidence/combine/2".into(),
                 n: None,
                 median_ns: 17.0,
+                least_ns: 16.5,
             },
         ];
         let text = to_json(&entries);
@@ -635,9 +735,9 @@ mod tests {
             text,
             concat!(
                 "[\n",
-                r#"  {"name": "estimate/update/hmc", "n": 1000, "median_ns": 76400.5},"#,
+                r#"  {"name": "estimate/update/hmc", "n": 1000, "median_ns": 76400.5, "least_ns": 70260.0},"#,
                 "\n",
-                r#"  {"name": "evidence/combine/2", "n": null, "median_ns": 17.0}"#,
+                r#"  {"name": "evidence/combine/2", "n": null, "median_ns": 17.0, "least_ns": 16.5}"#,
                 "\n]\n"
             )
         );
@@ -645,15 +745,16 @@ mod tests {
         assert_eq!(parsed[0]["n"], 1000);
         assert!(parsed[1]["n"].is_null());
         assert_eq!(parsed[1]["median_ns"], 17.0);
+        assert_eq!(parsed[0]["least_ns"], 70_260.0);
         assert_eq!(to_json(&[]), "[]\n");
         let _: Value = serde_json::from_str(&to_json(&[])).unwrap();
         let printed = table(&entries);
         assert!(
-            printed.contains("estimate/update/hmc   1000     76.4 us"),
+            printed.contains("estimate/update/hmc   1000     76.4 us     70.3 us"),
             "{printed}"
         );
         assert!(
-            printed.contains("evidence/combine/2       -     17.0 ns"),
+            printed.contains("evidence/combine/2       -     17.0 ns     16.5 ns"),
             "{printed}"
         );
     }

@@ -17,8 +17,9 @@ tasks:
                     --workspace, cargo doc --workspace --no-deps with warnings denied
   props [CASES]     property tests (test names starting with `prop_`) with
                     PROPTEST_CASES=CASES (default 10000)
-  bench [FILTER]    criterion benchmarks (short timings), medians written to
-                    target/msp-bench.json; FILTER a benchmark id's part, or `matrix`
+  bench [FILTER]    criterion benchmarks (short timings), medians and least times
+                    written to target/msp-bench.json; FILTER a benchmark id's part, or
+                    `matrix`
   scenarios         run the scenario matrix; report in target/msp-report/
   fuzz [SECONDS]    every cargo-fuzz target of fuzz/ for SECONDS each (default 60;
                     needs cargo-fuzz: `cargo install cargo-fuzz`)
@@ -49,9 +50,10 @@ usage: cargo xtask props [CASES]
 pub const BENCH_USAGE: &str = "\
 usage: cargo xtask bench [FILTER]
 
-  the workspace's criterion benchmarks with short timings, their medians written to
-  target/msp-bench.json with the wall times of the quick and default matrices; FILTER runs
-  only the benchmarks whose id contains it (`matrix`: only the matrices)
+  the workspace's criterion benchmarks with short timings, their medians and least times
+  (the least of criterion's samples) written to target/msp-bench.json with the wall times of
+  the quick and default matrices; FILTER runs only the benchmarks whose id contains it
+  (`matrix`: only the matrices)
 ";
 
 /// `cargo xtask scenarios --help`.

@@ -3,7 +3,7 @@
 //! ```text
 //! cargo xtask test            fmt check, clippy -D warnings, every test and doctest, cargo doc -D warnings
 //! cargo xtask props [CASES]   the property tests (names starting with `prop_`), 10000 cases each
-//! cargo xtask bench [FILTER]  the criterion benchmarks, medians to target/msp-bench.json
+//! cargo xtask bench [FILTER]  the criterion benchmarks, medians and least times to target/msp-bench.json
 //! cargo xtask scenarios       the scenario matrix, report in target/msp-report/
 //! cargo xtask fuzz [SECONDS]  every cargo-fuzz target of fuzz/, SECONDS each
 //! cargo xtask merge           join sharded scenario runs into one report
