@@ -372,15 +372,19 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_factor_is_nalgebras_bit_for_bit() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
+    /// Uniform draws in `[-0.5, 0.5)` by xorshift64 from `state` (the tests' own stream).
+    fn uniforms(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        }
+    }
+
+    #[test]
+    fn the_factor_is_nalgebras_bit_for_bit() {
+        let mut next = uniforms(0x2545_f491_4f6c_dd1d);
         factors_for::<1>(&mut next);
         factors_for::<2>(&mut next);
         factors_for::<4>(&mut next);
@@ -392,13 +396,7 @@ mod tests {
     /// asymmetric matrices.
     #[test]
     fn the_one_pass_check_is_the_matrix_form() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = uniforms(0x9e37_79b9_7f4a_7c15);
         for case in 0..2000 {
             let a = nalgebra::Matrix4::<f64>::from_fn(|_, _| next());
             let spd = a * a.transpose() + nalgebra::Matrix4::identity() * 0.1;
