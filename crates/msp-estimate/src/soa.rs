@@ -104,7 +104,7 @@ impl Particles {
 /// The buffers of one block of exact draws: its random words and its normals,
 /// coordinate-major. Kept between updates (in the estimator, allocated once), so that a draw
 /// neither clears nor allocates them.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub(crate) struct DrawBlock {
     words: [[u8; 8]; 3 * PAIRS_PER_BLOCK],
     normals: [[f64; PAIRS_PER_BLOCK]; 6],
@@ -125,8 +125,8 @@ impl DrawBlock {
 /// particles their three words each by one `fill_bytes`, then what the block's rare slow
 /// paths take; each block is mapped (the operations of [`crate::sampling::affine_lower`],
 /// `z_i = mu_i + L_i0 u_0 + ... + L_ii u_i` summed left to right, the lower triangle of
-/// `lower` read) while its normals are in the cache (in `block`), so that they never go
-/// through memory.
+/// `lower` read) while its normals are in the cache (the 3 KB of `block`), so that they never
+/// go through a buffer of every particle's.
 pub(crate) fn draw_exact<R: Rng + ?Sized>(
     simd: Dispatch,
     mean: &Vector6<f64>,
