@@ -459,8 +459,9 @@ mod tests {
         }
     }
 
-    /// Writes a criterion result as criterion lays it out: `<dir>/new/{benchmark,estimates}.json`,
-    /// plus the `base` copy and a `change` estimate that must be ignored.
+    /// Writes a criterion result as criterion lays it out:
+    /// `<dir>/new/{benchmark,estimates,sample}.json`, plus the `base` copy and a `change`
+    /// estimate that must be ignored.
     fn write_result(root: &Path, dir: &str, id: &str, median: f64, stale: bool) {
         let new = root.join(dir).join("new");
         fs::create_dir_all(&new).unwrap();
@@ -583,7 +584,7 @@ mod tests {
             exact,
             [(Some(256), 102.0), (Some(1000), 103.0), (Some(4096), 104.0)]
         );
-        // The least of the sample means (20 samples' 0.9 of the median).
+        // The least of the sample means (the 20-iteration sample's, 0.9 of the median).
         for e in &entries {
             assert!(
                 (e.least_ns - 0.9 * e.median_ns).abs() < 1e-9 * e.median_ns,

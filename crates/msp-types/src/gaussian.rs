@@ -324,7 +324,7 @@ mod tests {
 
     /// The factor is nalgebra's `cholesky().l()` bit for bit, and refused exactly where
     /// nalgebra refuses one: positive definite matrices over twelve orders of magnitude,
-    /// nearly singular and indefinite ones, zero, negative and non-finite pivots, an
+    /// rank-one (nearly singular) and indefinite ones, zero, negative and non-finite pivots, an
     /// asymmetric upper triangle (never read), at K = 1, 2, 4 and 6.
     fn factor_is_nalgebras<const K: usize>(matrix: SMatrix<f64, K, K>) {
         let mut factor = matrix;
@@ -346,7 +346,7 @@ mod tests {
             let scale = 10f64.powi(case % 13 - 9);
             let spd = (a * a.transpose() + SMatrix::identity() * 1e-3) * scale;
             factor_is_nalgebras(spd);
-            // Rank one less, up to rounding: pivots near zero, of either sign.
+            // Rank one, up to rounding: pivots near zero, of either sign.
             let v = SMatrix::<f64, K, 1>::from_fn(|_, _| next());
             factor_is_nalgebras(v * v.transpose() * scale);
             // Indefinite: a shifted spectrum.
