@@ -24,6 +24,7 @@
 //! own logarithm (`ln_lanes`, fdlibm's method, within 1 ulp), so every instruction set gives
 //! the same chains bit for bit (tested in `estimator.rs`).
 
+use nalgebra::{Matrix6, Vector6};
 use pulp::{Simd, WithSimd};
 use rand::Rng;
 
@@ -88,33 +89,52 @@ impl Acceptance {
 pub(crate) trait Keep {
     /// The states of a kept transition: `states[j][c]` is coordinate `j` of chain `c`,
     /// particle `first + c` for `c < count`.
-    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize);
+    fn keep<S: Simd>(&mut self, s: S, first: usize, states: &[Lanes; 6], count: usize);
 }
 
 impl<F: FnMut(usize, &[Lanes; 6], usize)> Keep for F {
     #[inline(always)]
-    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize) {
+    fn keep<S: Simd>(&mut self, _s: S, first: usize, states: &[Lanes; 6], count: usize) {
         self(first, states, count);
     }
 }
 
-/// The whitened particles' six coordinate columns as a [`Keep`]: a method, not a closure, so
-/// that it is compiled into the dispatched loop with its instruction set (a closure from
-/// outside is called out of line, 250 times an update).
-pub(crate) struct Columns<'a>(pub [&'a mut [f64]; 6]);
+/// The particles' six coordinate columns as a [`Keep`] that maps each kept whitened state
+/// `u` at once, `z = mu + L u` by the operations of [`crate::soa::map_lanes`] in its order
+/// (`z_i = mu_i + L_i0 u_0 + ... + L_ii u_i`, the lower triangle of `lower` read), so the
+/// particles of storing `u` and mapping it after, bit for bit, without the pass over a
+/// buffer of every particle's `u`: the map overlaps the chains' next transition. A method,
+/// not a closure, so that it is compiled into the dispatched loop with its instruction set
+/// (a closure from outside is called out of line, 250 times an update).
+pub(crate) struct Mapped<'a> {
+    /// The mean `mu`.
+    pub mean: &'a Vector6<f64>,
+    /// The lower Cholesky factor `L`.
+    pub lower: &'a Matrix6<f64>,
+    /// The particles' coordinate columns.
+    pub z: [&'a mut [f64]; 6],
+}
 
-impl Keep for Columns<'_> {
+impl Keep for Mapped<'_> {
     #[inline(always)]
-    fn keep(&mut self, first: usize, states: &[Lanes; 6], count: usize) {
-        for (col, xj) in self.0.iter_mut().zip(states) {
+    fn keep<S: Simd>(&mut self, s: S, first: usize, states: &[Lanes; 6], count: usize) {
+        let mut z = [[0.0; CHAINS]; 6];
+        for v in 0..CHAINS / S::F64_LANES {
+            let u: [S::f64s; 6] = core::array::from_fn(|j| load::<S>(&states[j])[v]);
+            let mapped = crate::soa::map_lanes(s, self.mean, self.lower, u);
+            for (zj, m) in z.iter_mut().zip(mapped) {
+                load_mut::<S>(zj)[v] = m;
+            }
+        }
+        for (col, zj) in self.z.iter_mut().zip(&z) {
             if let Some(whole) = col[first..].first_chunk_mut::<CHAINS>()
                 && count == CHAINS
             {
                 // A copy of constant length, which the compiler inlines (a copy of `count`
                 // values calls memcpy).
-                *whole = *xj;
+                *whole = *zj;
             } else {
-                col[first..first + count].copy_from_slice(&xj[..count]);
+                col[first..first + count].copy_from_slice(&zj[..count]);
             }
         }
     }
@@ -246,7 +266,7 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: Keep>(s: S, op: Run<'_, R, F>) -> Accepta
                 for (xj, state_j) in x.iter_mut().zip(&state.x) {
                     *xj = lanes(s, state_j);
                 }
-                keep.keep(first, &x, CHAINS.min(kept - first));
+                keep.keep(s, first, &x, CHAINS.min(kept - first));
                 first += CHAINS;
             }
         }

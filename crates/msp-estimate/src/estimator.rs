@@ -152,7 +152,7 @@ impl Estimator {
             config,
             sigma_delta,
             particles: Particles::zeros(n),
-            draws: sampling::DrawBuffers::new(n),
+            draws: sampling::DrawBuffers::new(),
             particles_aos: OnceCell::new(),
             particles_aos_spare: Cell::new(Vec::with_capacity(n)),
             cosines: vec![0.0; n],

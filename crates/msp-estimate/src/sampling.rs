@@ -377,30 +377,26 @@ pub fn draw<R: Rng + ?Sized>(
     }
 }
 
-/// The buffers of [`draw_soa`], allocated once for `N` particles.
+/// The buffers of [`draw_soa`], allocated once.
 #[derive(Debug)]
 pub(crate) struct DrawBuffers {
-    /// The whitened states `u` of the last HMC update (`z = mu + L u`; exact draws need
-    /// none).
-    normals: crate::soa::Particles,
     /// The words and normals of one block of exact draws.
     block: Box<crate::soa::DrawBlock>,
 }
 
 impl DrawBuffers {
-    /// Buffers for `n` particles.
-    pub(crate) fn new(n: usize) -> Self {
+    /// The buffers.
+    pub(crate) fn new() -> Self {
         Self {
-            normals: crate::soa::Particles::zeros(n),
             block: crate::soa::DrawBlock::new(),
         }
     }
 }
 
-/// [`draw`] into the estimator's coordinate-major particles `z` (HMC's whitened states go
-/// through `buffers`' normals; exact draws are mapped a block at a time, in its block): the
-/// same random words in the same order and the same operations, so the same particles bit
-/// for bit.
+/// [`draw`] into the estimator's coordinate-major particles `z` (HMC's kept states mapped as
+/// they are kept, [`crate::chains::Mapped`]; exact draws mapped a block at a time, in
+/// `buffers`' block): the same random words in the same order and the same operations, so
+/// the same particles bit for bit.
 pub(crate) fn draw_soa<R: Rng + ?Sized>(
     simd: crate::soa::Dispatch,
     mean: &SVector<f64, 6>,
@@ -416,12 +412,13 @@ pub(crate) fn draw_soa<R: Rng + ?Sized>(
             None
         }
         SamplerKind::Hmc => {
-            let u = &mut buffers.normals;
-            let n = u.len();
-            let cols = crate::chains::Columns(u.columns_mut());
-            let rate = crate::chains::run(simd, config, rng, n, cols).rate();
-            crate::soa::map_lower(simd, mean, lower, u, z);
-            rate
+            let n = z.len();
+            let mapped = crate::chains::Mapped {
+                mean,
+                lower,
+                z: z.columns_mut(),
+            };
+            crate::chains::run(simd, config, rng, n, mapped).rate()
         }
     }
 }

@@ -186,38 +186,6 @@ impl<R: Rng + ?Sized> WithSimd for DrawExact<'_, R> {
     }
 }
 
-/// `z = mu + L u` for every particle (the whitened `u` coordinate-major, as [`Particles`]),
-/// by [`map_block`].
-pub(crate) fn map_lower(
-    simd: Dispatch,
-    mean: &Vector6<f64>,
-    lower: &Matrix6<f64>,
-    u: &Particles,
-    z: &mut Particles,
-) {
-    struct MapLower<'a> {
-        mean: &'a Vector6<f64>,
-        lower: &'a Matrix6<f64>,
-        u: &'a Particles,
-        z: &'a mut Particles,
-    }
-    impl WithSimd for MapLower<'_> {
-        type Output = ();
-        #[inline(always)]
-        fn with_simd<S: Simd>(self, s: S) {
-            map_block(
-                s,
-                self.mean,
-                self.lower,
-                self.u.columns(),
-                &mut self.z.columns_mut(),
-                0,
-            );
-        }
-    }
-    simd.run(MapLower { mean, lower, u, z });
-}
-
 /// `z = mu + L u` for the particles `start ..` of the columns `z`, `u` one column per
 /// coordinate: whole vectors of `S`, then the remainder one particle at a time with the same
 /// lane function ([`map_lanes`]).
