@@ -81,7 +81,7 @@ pub struct Estimator {
     /// The particles of the last update, coordinate-major (the loops over particles run on
     /// this layout).
     particles: Particles,
-    /// The sampler's buffers: HMC's whitened states, exact draws' block.
+    /// The sampler's buffers (exact draws' block).
     draws: sampling::DrawBuffers,
     /// The particles as feature vectors, built from `particles` on the first call of
     /// [`Estimator::particles`] after an update (or for a user likelihood).
