@@ -4,11 +4,13 @@
 //! Every plant step factors `M(q)` once and solves with it three to four times. nalgebra's
 //! `Cholesky` walks dynamically sized column views for that (its generic code serves every
 //! dimension and storage), which made the factor and its solves a quarter of a paper-setting
-//! run's time. This type does the same operations in the same order on `[[f64; N]; N]`, so
-//! that the compiler unrolls them for the arm's `N`: the factor, `M^-1 b` and the failure
-//! cases are nalgebra's bit for bit for every `N` (tested against it at 4, 6 and 10, the last
-//! past the eight running sums of nalgebra's dot product), and every run of the matrix is the
-//! same as with nalgebra's.
+//! run's time. The factor is msp-types' [`msp_types::cholesky::factor_in_place`] (nalgebra's
+//! operations in its order on a fixed-size matrix, shared with the Gaussian checks), and the
+//! solves here do nalgebra's operations in its order on `[[f64; N]; N]`, so that the compiler
+//! unrolls them for the arm's `N`: the factor, `M^-1 b` and the failure cases are nalgebra's
+//! bit for bit for every `N` (tested against it at 4, 6 and 10, the last past the eight
+//! running sums of nalgebra's dot product), and every run of the matrix is the same as with
+//! nalgebra's.
 
 use nalgebra::{SMatrix, SVector};
 
@@ -22,30 +24,10 @@ pub(crate) struct Cholesky<const N: usize> {
 
 impl<const N: usize> Cholesky<N> {
     /// Factors `m` reading its lower triangle, or `None` when a pivot is zero, negative or
-    /// not a number (nalgebra's `Cholesky::new`).
+    /// not a number (nalgebra's `Cholesky::new`, by [`msp_types::cholesky::factor_in_place`]).
     pub(crate) fn new(m: &SMatrix<f64, N, N>) -> Option<Self> {
-        let mut l: [[f64; N]; N] = core::array::from_fn(|j| core::array::from_fn(|i| m[(i, j)]));
-        for j in 0..N {
-            for k in 0..j {
-                // nalgebra: col_j[j..].axpy(-L_jk, col_k[j..], 1), i.e. y = (a x) + y.
-                let factor = -l[k][j];
-                let col_k = l[k];
-                for (y, x) in l[j][j..].iter_mut().zip(&col_k[j..]) {
-                    *y += factor * x;
-                }
-            }
-            let diag = l[j][j];
-            // `try_sqrt`: a zero, negative or NaN pivot has no factor.
-            if diag.is_nan() || diag <= 0.0 {
-                return None;
-            }
-            let denom = diag.sqrt();
-            l[j][j] = denom;
-            for v in &mut l[j][j + 1..] {
-                *v /= denom;
-            }
-        }
-        Some(Self { l })
+        let mut l = *m;
+        msp_types::cholesky::factor_in_place(&mut l).then_some(Self { l: l.data.0 })
     }
 
     /// `M^-1 b`: forward substitution with `L`, then back substitution with `L^T`.

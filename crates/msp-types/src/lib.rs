@@ -34,6 +34,7 @@
 //! ```
 
 pub mod camera;
+pub mod cholesky;
 pub mod contact;
 pub mod controller;
 pub mod decision;
