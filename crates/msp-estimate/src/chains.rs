@@ -246,7 +246,7 @@ fn run_in<S: Simd, R: Rng + ?Sized, F: Keep>(s: S, op: Run<'_, R, F>) -> Accepta
         // The vector part of what does not depend on the states.
         let trajectory = trajectory(s, config, &units);
         for ahead in &mut block[..len] {
-            coefficients(s, ahead);
+            transition_terms(s, ahead);
         }
         // The chains through the block.
         for ahead in &block[..len] {
@@ -351,7 +351,7 @@ fn trajectory<S: Simd>(s: S, config: &HmcConfig, units: &Lanes) -> Trajectory {
 
 /// A transition's `|p|^2` and `ln u`, lane by lane.
 #[inline(always)]
-fn coefficients<S: Simd>(s: S, ahead: &mut Ahead) {
+fn transition_terms<S: Simd>(s: S, ahead: &mut Ahead) {
     let g = CHAINS / S::F64_LANES;
     let half = s.splat_f64s(0.5);
     let one = s.splat_f64s(1.0);

@@ -81,8 +81,8 @@ pub struct Estimator {
     /// The particles of the last update, coordinate-major (the loops over particles run on
     /// this layout).
     particles: Particles,
-    /// The sampler's buffers (exact draws' block).
-    draws: sampling::DrawBuffers,
+    /// The words and normals of a block of exact draws (allocated once).
+    draw_block: Box<soa::DrawBlock>,
     /// The particles as feature vectors, built from `particles` on the first call of
     /// [`Estimator::particles`] after an update (or for a user likelihood).
     particles_aos: OnceCell<Vec<FeatureVector>>,
@@ -152,7 +152,7 @@ impl Estimator {
             config,
             sigma_delta,
             particles: Particles::zeros(n),
-            draws: sampling::DrawBuffers::new(),
+            draw_block: soa::DrawBlock::new(),
             particles_aos: OnceCell::new(),
             particles_aos_spare: Cell::new(Vec::with_capacity(n)),
             cosines: vec![0.0; n],
@@ -347,7 +347,7 @@ impl Estimator {
             &lower,
             &self.config.sampler,
             rng,
-            &mut self.draws,
+            &mut self.draw_block,
             &mut self.particles,
         );
         let integration: Integration = self.config.integration;

@@ -355,12 +355,7 @@ mod tests {
                 let max = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                 let mut want_w = vec![0.0; n];
                 let want = normalise_and_refit(&zs, &logs, max, &mut want_w, 1e-6).unwrap();
-                let mut particles = Particles::zeros(n);
-                for (j, col) in particles.columns_mut().into_iter().enumerate() {
-                    for (c, z) in col.iter_mut().zip(&zs) {
-                        *c = z[j];
-                    }
-                }
+                let particles = Particles::from_vectors(&zs);
                 for simd in [Dispatch::detect(), Dispatch::scalar()] {
                     let mut w = vec![0.0; n];
                     let got = normalise_and_refit_soa(simd, &particles, &logs, max, &mut w, 1e-6)
@@ -394,12 +389,7 @@ mod tests {
             logs[1] = f64::NEG_INFINITY;
             let mut want_w = vec![0.0; n];
             let want = normalise_and_refit(&zs, &logs, 0.0, &mut want_w, 1e-6);
-            let mut particles = Particles::zeros(n);
-            for (j, col) in particles.columns_mut().into_iter().enumerate() {
-                for (c, z) in col.iter_mut().zip(&zs) {
-                    *c = z[j];
-                }
-            }
+            let particles = Particles::from_vectors(&zs);
             for simd in [Dispatch::detect(), Dispatch::scalar()] {
                 let mut w = vec![0.0; n];
                 let got = normalise_and_refit_soa(simd, &particles, &logs, 0.0, &mut w, 1e-6);

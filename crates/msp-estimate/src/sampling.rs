@@ -377,38 +377,22 @@ pub fn draw<R: Rng + ?Sized>(
     }
 }
 
-/// The buffers of [`draw_soa`], allocated once.
-#[derive(Debug)]
-pub(crate) struct DrawBuffers {
-    /// The words and normals of one block of exact draws.
-    block: Box<crate::soa::DrawBlock>,
-}
-
-impl DrawBuffers {
-    /// The buffers.
-    pub(crate) fn new() -> Self {
-        Self {
-            block: crate::soa::DrawBlock::new(),
-        }
-    }
-}
-
 /// [`draw`] into the estimator's coordinate-major particles `z` (HMC's kept states mapped as
 /// they are kept, [`crate::chains::Mapped`]; exact draws mapped a block at a time, in
-/// `buffers`' block): the same random words in the same order and the same operations, so
-/// the same particles bit for bit.
+/// `block`): the same random words in the same order and the same operations, so the same
+/// particles bit for bit.
 pub(crate) fn draw_soa<R: Rng + ?Sized>(
     simd: crate::soa::Dispatch,
     mean: &SVector<f64, 6>,
     lower: &SMatrix<f64, 6, 6>,
     config: &SamplerConfig,
     rng: &mut R,
-    buffers: &mut DrawBuffers,
+    block: &mut crate::soa::DrawBlock,
     z: &mut crate::soa::Particles,
 ) -> Option<f64> {
     match config.kind {
         SamplerKind::Exact => {
-            crate::soa::draw_exact(simd, mean, lower, rng, &mut buffers.block, z);
+            crate::soa::draw_exact(simd, mean, lower, rng, block, z);
             None
         }
         SamplerKind::Hmc => {

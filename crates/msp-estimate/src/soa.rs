@@ -99,6 +99,19 @@ impl Particles {
         out.clear();
         out.extend((0..self.n).map(|k| self.get(k)));
     }
+
+    /// The particles `zs`, coordinate-major (the inverse of [`Particles::write_to`], for the
+    /// tests that compare the loops with the per-particle code).
+    #[cfg(test)]
+    pub(crate) fn from_vectors(zs: &[FeatureVector]) -> Self {
+        let mut particles = Self::zeros(zs.len());
+        for (j, col) in particles.columns_mut().into_iter().enumerate() {
+            for (c, z) in col.iter_mut().zip(zs) {
+                *c = z[j];
+            }
+        }
+        particles
+    }
 }
 
 /// The buffers of one block of exact draws: its random words and its normals,
